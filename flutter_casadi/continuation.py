@@ -32,7 +32,7 @@ import scipy.sparse as sp
 
 from .branch import Branch, SpecialPoint
 from .errors import ConvergenceError
-from .newton import determinant_sign, newton, solve_sparse
+from .newton import determinant_sign, factorize, newton
 from .problem import ContinuationProblem, Event
 
 
@@ -76,6 +76,7 @@ class _State:
     t: np.ndarray
     s: float
     tests: dict[str, float] = field(default_factory=dict)
+    det_sign: float | None = None  # sign det [G_u; (W t)^T], from the tangent's factorisation
 
 
 def continue_branch(
@@ -111,8 +112,10 @@ def continue_branch(
         direction[problem.parameter_index] = 1.0
     direction = np.asarray(direction, float)
     u0, _ = problem.accept(np.array(u0, float), direction)  # references (phase, mesh, ...) from u0
-    t0 = direction / _wnorm(direction, w) if exact_tangent else _tangent(problem, u0, direction, w)
-    state = _State(u=u0, t=t0, s=0.0)
+    t0, sign0 = (
+        (direction / _wnorm(direction, w), None) if exact_tangent else _tangent(problem, u0, direction, w)
+    )
+    state = _State(u=u0, t=t0, s=0.0, det_sign=sign0)
     _accept(problem, branch, state, settings, first=True)
     branch.special.append(_special(problem, Event("EP", state.u, True), 0, branch))
     for mark in marks:  # a user point at the start itself
@@ -130,7 +133,7 @@ def continue_branch(
                 except ConvergenceError:
                     failures += 1  # only corrector failures count toward IPOPT
                     raise
-                t_new = _tangent(problem, u_new, state.t, w)
+                t_new, sign = _tangent(problem, u_new, state.t, w)
                 if _angle(state.t, t_new, w) > settings.max_turn:
                     raise ConvergenceError(f"tangent turned by more than {settings.max_turn} rad")
             except ConvergenceError as exc:
@@ -146,7 +149,7 @@ def continue_branch(
             step += 1
             failures = 0
             previous = state
-            state = _State(u=u_new, t=t_new, s=previous.s + abs(ds))
+            state = _State(u=u_new, t=t_new, s=previous.s + abs(ds), det_sign=sign)
             reason = problem.stop_reason(state.u)
             if reason:
                 p = problem.report_value(problem.parameter_index, state.u[problem.parameter_index])
@@ -205,8 +208,12 @@ def _bordered(problem: ContinuationProblem, u: np.ndarray, row: np.ndarray) -> s
     return problem.bordered_jacobian(u, row)
 
 
-def _tangent(problem: ContinuationProblem, u: np.ndarray, t_prev: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """The unit tangent at ``u`` oriented along ``t_prev``: ``[G_u; (W t_prev)^T] t = [0; 1]``.
+def _tangent(
+    problem: ContinuationProblem, u: np.ndarray, t_prev: np.ndarray, w: np.ndarray
+) -> tuple[np.ndarray, float]:
+    """The unit tangent at ``u`` oriented along ``t_prev``: ``[G_u; (W t_prev)^T] t = [0; 1]``, and
+    ``sign det [G_u; (W t)^T]``, which is that of the matrix factorised (``t`` is ``G_u``'s kernel and
+    ``t_prev^T W t > 0``, so both bordering rows have a positive component along it).
 
     (The corrector's last factorisation, at the previous Newton iterate, is not reused: where the
     vector field has sharp corners ``G_u`` changes by percents within the step tolerance, and the
@@ -215,11 +222,12 @@ def _tangent(problem: ContinuationProblem, u: np.ndarray, t_prev: np.ndarray, w:
     rhs = np.zeros(problem.n_unknowns)
     rhs[-1] = 1.0
     try:
-        t = solve_sparse(_bordered(problem, u, w * t_prev), rhs, **problem.lu_options)
+        solve, sign = factorize(_bordered(problem, u, w * t_prev), with_sign=True, **problem.lu_options)
+        t = solve(rhs)
     except (RuntimeError, ValueError) as exc:
         raise ConvergenceError(f"tangent: singular bordered Jacobian ({exc})") from None
     t = t / _wnorm(t, w)
-    return t if np.sum(w * t * t_prev) >= 0 else -t
+    return (t if np.sum(w * t * t_prev) >= 0 else -t), sign
 
 
 def _correct(
@@ -319,8 +327,10 @@ def _accept(
     point = problem.point(state.u)
     point.arclength = state.s
     if problem.uses_determinant:
-        point.info["augmented_det_sign"] = determinant_sign(
-            _bordered(problem, state.u, problem.weights() * state.t)
+        point.info["augmented_det_sign"] = (
+            state.det_sign
+            if state.det_sign is not None
+            else determinant_sign(_bordered(problem, state.u, problem.weights() * state.t))
         )
     if problem.test_names:
         state.tests = problem.test_functions(point, state.t)

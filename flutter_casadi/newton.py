@@ -21,6 +21,11 @@ import scipy.sparse.linalg as spla
 
 from .errors import ConvergenceError
 
+# Minimum degree on A^T + A with partial pivoting: on the bordered collocation Jacobians (banded
+# blocks, dense rows and columns) a third of COLAMD's fill, and a tenth on the extended systems of
+# cycle bifurcations, at the same backward error (natural order fills the extended systems densely)
+LU_DEFAULTS: Mapping[str, Any] = {"permc_spec": "MMD_AT_PLUS_A"}
+
 
 def to_csc(m: ca.DM) -> sp.csc_matrix:
     """A CasADi DM (sparse) as a scipy CSC matrix, structural zeros kept out."""
@@ -106,19 +111,27 @@ def with_row(A: sp.spmatrix, row: np.ndarray) -> sp.csc_matrix:
     return sp.csc_matrix((data, indices, A.indptr + np.arange(n + 1)), shape=(m + 1, n))
 
 
-def factorize(A: sp.spmatrix, **lu_options: Any) -> Callable[[np.ndarray], np.ndarray]:
-    """``b -> A^-1 b`` from one LU factorisation (sparse SuperLU; small systems dense, solved per call).
+def factorize(A: sp.spmatrix, with_sign: bool = False, **lu_options: Any):
+    """``b -> A^-1 b`` from one LU factorisation (sparse SuperLU; small systems dense, solved per call);
+    with ``with_sign``, the pair ``(solve, sign det A)``.
 
-    ``lu_options`` are ``scipy.sparse.linalg.splu``'s (``permc_spec``, ``diag_pivot_thresh``).
-    Raises ``ValueError`` (or SuperLU's ``RuntimeError``) on a singular or non-finite ``A``; the
-    returned solve raises ``ValueError`` on a non-finite solution.
+    ``lu_options`` are ``scipy.sparse.linalg.splu``'s (``permc_spec``, ``diag_pivot_thresh``) over
+    :data:`LU_DEFAULTS`. Raises ``ValueError`` (or SuperLU's ``RuntimeError``) on a singular or
+    non-finite ``A``; the returned solve raises ``ValueError`` on a non-finite solution.
     """
     if A.shape[0] <= 60:
         Ad = A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float)
         if not np.all(np.isfinite(Ad)):
             raise ValueError("non-finite Jacobian")
-        return _checked(lambda b: _dense_solve(Ad, b))
-    return _checked(spla.splu(sp.csc_matrix(A), **lu_options).solve)
+        solve = _checked(lambda b: _dense_solve(Ad, b))
+        return (solve, float(np.linalg.slogdet(Ad)[0])) if with_sign else solve
+    lu = sparse_lu(A, **lu_options)
+    return (_checked(lu.solve), _lu_sign(lu)) if with_sign else _checked(lu.solve)
+
+
+def sparse_lu(A: sp.spmatrix, **lu_options: Any) -> spla.SuperLU:
+    """SuperLU's factorisation of ``A`` with ``lu_options`` over :data:`LU_DEFAULTS`."""
+    return spla.splu(sp.csc_matrix(A), **{**LU_DEFAULTS, **lu_options})
 
 
 def _dense_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -143,18 +156,20 @@ def solve_sparse(A: sp.spmatrix, b: np.ndarray, **lu_options: Any) -> np.ndarray
     return factorize(A, **lu_options)(b)
 
 
-def determinant_sign(A: sp.spmatrix) -> float:
+def determinant_sign(A: sp.spmatrix, **lu_options: Any) -> float:
     """``sign(det A)`` from an LU factorisation (0 when singular)."""
     if A.shape[0] <= 60:
         sign, _ = np.linalg.slogdet(A.toarray())
         return float(sign)
     try:
-        lu = spla.splu(sp.csc_matrix(A))
+        return _lu_sign(sparse_lu(A, **lu_options))
     except RuntimeError:
         return 0.0
-    diag = lu.U.diagonal()
-    sign = np.prod(np.sign(diag)) * _parity(lu.perm_r) * _parity(lu.perm_c)
-    return float(sign)
+
+
+def _lu_sign(lu: spla.SuperLU) -> float:
+    """``sign det A`` from ``P_r A P_c = L U`` (``L`` unit lower triangular)."""
+    return float(np.prod(np.sign(lu.U.diagonal())) * _parity(lu.perm_r) * _parity(lu.perm_c))
 
 
 def _parity(perm: np.ndarray) -> int:

@@ -59,9 +59,8 @@ class ContinuationProblem:
             ``det [G_u; (W t)^T]`` (a branch point test; it costs a factorisation per point).
         ipopt_fallback: whether the ``"auto"`` corrector may fall back to IPOPT after repeated Newton
             failures.
-        lu_options: SuperLU's options for ``[G_u; row^T]`` (``splu``'s keywords; default: COLAMD
-            ordering, partial pivoting). A banded ``G_u`` with its dense rows and columns last
-            factorises fastest in natural order with threshold pivoting.
+        lu_options: SuperLU's options for ``[G_u; row^T]`` (``splu``'s keywords over
+            :data:`~flutter_casadi.newton.LU_DEFAULTS`: minimum degree ordering, partial pivoting).
     """
 
     kind: str = "problem"

@@ -43,6 +43,7 @@ from ..model import Model
 from ..newton import newton, solve_sparse
 from ..scales import natural_expression
 from .collocation import CollocationSystem, Mesh
+from .cycle_assembly import ASSEMBLED, CycleBifurcationAssembly
 from .floquet import floquet_multipliers
 
 KINDS = ("LPC", "PD", "NS", "BPC")
@@ -56,7 +57,8 @@ class CycleBifurcationSystem:
 
     Attributes:
         collocation: the one-parameter :class:`CollocationSystem` in ``free[0]``.
-        residual, jacobian: SX Functions ``(u, data) -> H`` and ``-> H_u`` (sparse, exact).
+        residual, jacobian: SX Functions ``(u, data) -> H`` and ``-> H_u`` (sparse, exact), built
+            on first use; :meth:`H` and :meth:`H_u` evaluate them through :attr:`numeric` instead.
         aux: the slice of ``u`` holding the eigenfunction (and ``theta``, ``beta``).
     """
 
@@ -87,9 +89,26 @@ class CycleBifurcationSystem:
         }[kind]
         self.aux = slice(start, start + self.aux_size)
         self.reference_size = {"LPC": lay.period + 1, "PD": lay.period, "NS": 2 * lay.period, "BPC": 0}[kind]
-        self.residual, self.jacobian = self._build()
-        self.n_unknowns = self.residual.size1_in(0)
-        self.n_equations = self.residual.size1_out(0)
+        self.n_unknowns = self.aux.stop
+        self.n_equations = self.n_unknowns - (self.n_free - 1)  # square with one free parameter
+
+    @cached_property
+    def _symbolic(self) -> tuple[ca.Function, ca.Function]:
+        return self._build()
+
+    @property
+    def residual(self) -> ca.Function:
+        """``(u, data) -> H`` (SX), for symbolic use; built on first use (seconds at ``N = 300``)."""
+        return self._symbolic[0]
+
+    @property
+    def jacobian(self) -> ca.Function:
+        return self._symbolic[1]
+
+    @cached_property
+    def numeric(self) -> CycleBifurcationAssembly | None:
+        """The numeric assembly of ``H`` and ``H_u`` (generated C), None for BPC (symbolic)."""
+        return CycleBifurcationAssembly(self) if self.kind in ASSEMBLED else None
 
     # --- the equations ---------------------------------------------------------------------------
     def _build(self) -> tuple[ca.Function, ca.Function]:
@@ -150,9 +169,13 @@ class CycleBifurcationSystem:
         return Evaluator(self.residual), Evaluator(self.jacobian)
 
     def H(self, u: np.ndarray, data: np.ndarray) -> np.ndarray:
+        if self.numeric is not None:
+            return self.numeric.residual(u, data)
         return self._evaluators[0](u, data)[0]
 
     def H_u(self, u: np.ndarray, data: np.ndarray) -> sp.csc_matrix:
+        if self.numeric is not None:
+            return self.numeric.jacobian(u, data)
         J = self._evaluators[1](u, data)[0]
         return J if sp.issparse(J) else sp.csc_matrix(J)
 

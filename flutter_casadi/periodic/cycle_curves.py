@@ -21,6 +21,7 @@ is stated in ``branch.notes`` with the range of ``k`` covered.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import cached_property
 
 import numpy as np
 
@@ -72,7 +73,6 @@ class CycleBifurcationCurve(ContinuationProblem):
         lay = self.layout = self.system.layout
         self.parameter_index = lay.parameter
         self.mesh, self.adapt_every, self.shrink, self.steps = mesh, adapt_every, shrink, 0
-        self.residual, self.jacobian = self.defining.residual, self.defining.jacobian
         self._finish()
         x = np.array(x, float)
         self.reference = lay.profile_of(x).copy()
@@ -85,9 +85,17 @@ class CycleBifurcationCurve(ContinuationProblem):
         self.amplitude0 = self._amplitude(self.u0)
 
     def _finish(self) -> None:
-        """Sizes only: the Jacobian is built by blocks in the defining system."""
-        self.n_unknowns, self.n_equations = self.residual.size1_in(0), self.residual.size1_out(0)
+        """Sizes only: the defining system evaluates ``H`` and ``H_u`` (:attr:`_evaluators`)."""
+        self.n_unknowns, self.n_equations = self.defining.n_unknowns, self.defining.n_equations
         assert self.n_unknowns == self.n_equations + 1
+
+    residual = property(lambda self: self.defining.residual)  # symbolic (IPOPT), built on first use
+    jacobian = property(lambda self: self.defining.jacobian)
+
+    @cached_property
+    def _evaluators(self):
+        """``H`` and ``H_u`` in the Evaluator convention, from the defining system's numeric assembly."""
+        return (lambda u, data: (self.defining.H(u, data),)), (lambda u, data: (self.defining.H_u(u, data),))
 
     def data(self) -> np.ndarray:
         params = self.model.parameter_vector(self.params)

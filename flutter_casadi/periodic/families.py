@@ -74,6 +74,7 @@ def periodic_branches(
                 model, {**(params or {}), **hb.params}, param, hb, amplitude, ntst, ncol, scale
             )
             problem.state_bounds = dict(state_bounds or {})
+            problem.end_on_collapse = True
             branch = continue_orbits(
                 problem,
                 lo,
@@ -143,7 +144,8 @@ def continue_orbits(
     problem.max_period = (
         None if hom_ratio is None else hom_ratio * float(problem.start[problem.layout.period])
     )
-    problem.blown_up = None
+    problem.blown_up = problem.collapsed = None
+    problem._ranges = []
     direction = problem.start_direction if direction is None else direction
     bounds = {index: (to_internal(lo, problem.scale), to_internal(hi, problem.scale))}
     branch = continue_branch(
@@ -224,14 +226,7 @@ def _add_marks(problem: PeriodicProblem, branch: Branch, marks: Sequence[float])
 def _end_at_homoclinic(problem: PeriodicProblem, branch: Branch, hom_ratio: float) -> None:
     """Append the blown-up orbit as the branch's last point, labelled HOM (and EP, the end)."""
     u = problem.blown_up
-    if branch.special and branch.special[-1].type == "EP" and branch.special[-1].index == branch.n_points - 1:
-        branch.special.pop()
-    point = problem.point(u)
-    last = branch.points[-1]
-    point.arclength = last.arclength + float(
-        np.sqrt(np.sum(problem.weights() * (u - problem.on_current_mesh(last)) ** 2))
-    )
-    branch.points.append(point)
+    point = _append_orbit(problem, branch, u)
     sp = problem.special_point(Event("HOM", u, False), branch.n_points - 1)
     sp.data["period_ratio"] = hom_ratio
     sp.data["located"] = False  # the homoclinic orbit itself is approximated, not located
@@ -263,32 +258,30 @@ def _end_at_homoclinic(problem: PeriodicProblem, branch: Branch, hom_ratio: floa
     )
 
 
-def _end_on_equilibrium(problem: PeriodicProblem, branch: Branch) -> None:
-    """Cut a family that shrank back onto the equilibrium (at another Hopf point) there.
+def _append_orbit(problem: PeriodicProblem, branch: Branch, u: np.ndarray):
+    """Append orbit ``u`` (one the stop hook kept) as the branch's last point, in place of its EP."""
+    if branch.special and branch.special[-1].type == "EP" and branch.special[-1].index == branch.n_points - 1:
+        branch.special.pop()
+    point = problem.point(u)
+    last = branch.points[-1]
+    point.arclength = last.arclength + float(
+        np.sqrt(np.sum(problem.weights() * (u - problem.on_current_mesh(last)) ** 2))
+    )
+    branch.points.append(point)
+    return point
 
-    The amplitude is ``max_s (max_s - min_s)`` relative to each state's largest range on the branch;
-    once it has grown tenfold from the start and falls back below four times the start (the steps
-    near the Hopf point are coarse in amplitude), the orbits have
-    collapsed onto an equilibrium: the branch ends at the smallest orbit there (an EP), instead of
-    running on through the Hopf point along the same family with the phase shifted. LPC, PD and NS
-    found among those collapsing orbits are dropped: on the freeplay branches the Hopf points are
-    nearly degenerate, and the parameter wobbles there by 1e-10 (spurious folds).
-    """
-    ranges = np.array([branch.column(f"max_{s}") - branch.column(f"min_{s}") for s in branch.state_names])
-    amplitude = np.max(ranges / np.maximum(ranges.max(axis=1, keepdims=True), 1e-300), axis=0)
-    grown = np.flatnonzero(amplitude > 10 * amplitude[0])
-    back = np.flatnonzero(amplitude[grown[0] :] < 4 * amplitude[0]) if grown.size else grown
-    if not back.size:
+
+def _end_on_equilibrium(problem: PeriodicProblem, branch: Branch) -> None:
+    """Append the orbit that shrank back onto the equilibrium (at another Hopf point) as the
+    family's last point, an EP (:meth:`PeriodicProblem.has_collapsed` ended the branch there)."""
+    u = problem.collapsed
+    if u is None:
         return
-    first = k = grown[0] + back[0]
-    while k + 1 < branch.n_points and amplitude[k + 1] < amplitude[k]:
-        k += 1
-    branch.points = branch.points[: k + 1]
-    keep = ("EP", "UZ")  # the tests of orbits this small only see the nearly degenerate Hopf point
-    branch.special = [sp for sp in branch.special if sp.index < first or (sp.index <= k and sp.type in keep)]
-    end = problem.on_current_mesh(branch.points[k])
-    branch.special.append(problem.special_point(Event("EP", end, True), k))
-    value = branch.points[k].values[problem.parameters[0]]
+    point = _append_orbit(problem, branch, u)
+    end = problem.special_point(Event("EP", u, True), branch.n_points - 1)
+    end.data["located"] = True
+    branch.special.append(end)
+    value = point.values[problem.parameters[0]]
     branch.stop_reason = (
         f"the orbits shrank onto the equilibrium at {problem.parameters[0]} = {value:.10g} (HB)"
     )

@@ -72,9 +72,9 @@ class PeriodicProblem(ContinuationProblem):
     kind = "periodic"
     test_names = ("LPC", "PD", "NS", "BPC")
     uses_determinant = True
-    # lu_options: SuperLU's defaults (COLAMD, partial pivoting). Natural order with threshold pivoting
-    # (0.1) keeps the banded LU sparser and is faster on the figure 9 family, but near a homoclinic
-    # orbit its less accurate solves end the figure 12 bowtie family early (HOM at 0.3684, not 0.366)
+    # lu_options: the project's defaults (partial pivoting). Threshold pivoting (0.1) is faster still
+    # on the figure 9 family, but near a homoclinic orbit its less accurate solves end the figure 12
+    # bowtie family early (HOM at 0.3684, not 0.366)
 
     def __init__(
         self,
@@ -105,6 +105,9 @@ class PeriodicProblem(ContinuationProblem):
         self.max_period: float | None = None  # an orbit of longer period ends the branch (HOM)
         self.state_bounds: dict[str, float] = {}  # an orbit leaving one ends the branch
         self.blown_up: np.ndarray | None = None  # the orbit whose period passed max_period
+        self.end_on_collapse = False  # a family from a Hopf point: end where it shrinks back
+        self.collapsed: np.ndarray | None = None  # the orbit that shrank back onto an equilibrium
+        self._ranges: list[np.ndarray] = []  # max - min per state of each accepted orbit
         self.dropped: list[str] = []  # detections whose defining system did not converge
         self._defining: dict[tuple[str, int], CycleBifurcationSystem] = {}
         self._located: list[tuple[str, float, float]] = []  # (type, parameter, period) located so far
@@ -197,20 +200,40 @@ class PeriodicProblem(ContinuationProblem):
 
         A period above ``max_period`` (the orbit is kept in ``blown_up``: the family's end at a
         homoclinic orbit, labelled HOM by :func:`~flutter_casadi.periodic.families.continue_orbits`),
-        or a state leaving its bound in ``state_bounds``.
+        a state leaving its bound in ``state_bounds``, or, with ``end_on_collapse``, an orbit that
+        shrank back onto an equilibrium (kept in ``collapsed``; :meth:`has_collapsed`).
         """
         T = u[self.layout.period]
         if self.max_period is not None and self.max_period < T:
             self.blown_up = np.array(u, float)
             return f"period {T:.6g} above max_period = {self.max_period:.6g}"
+        if self.end_on_collapse and self.has_collapsed(u):
+            self.collapsed = np.array(u, float)
+            return "the orbits shrank onto the equilibrium"
         for name, bound in self.state_bounds.items():
             if np.max(np.abs(self.layout.profile_of(u)[:, self.state_names.index(name)])) > bound:
                 return f"the orbit left the bound |{name}| <= {bound:g}"
         return None
 
+    def has_collapsed(self, u: np.ndarray) -> bool:
+        """Whether orbit ``u`` shrank back onto an equilibrium: its amplitude ``max_s r_s / R_s``
+        (``r_s = max - min`` of state ``s`` over the orbit, ``R_s`` its largest on the branch so
+        far) below four times the first orbit's, after some orbit's passed ten times that.
+
+        The family from a Hopf point that reaches another Hopf point runs on through it, along the
+        same orbits with their phase shifted, unless it ends there; near that end the freeplay
+        Hopf points are nearly degenerate, the steps tiny and the tests noise.
+        """
+        if not self._ranges:
+            return False
+        r = np.array([*self._ranges, np.ptp(self.layout.profile_of(u), axis=0)])
+        amplitude = np.max(r / np.maximum(r.max(axis=0), 1e-300), axis=1)
+        return bool(np.any(amplitude > 10 * amplitude[0]) and amplitude[-1] < 4 * amplitude[0])
+
     def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Update the phase reference (and every ``adapt_every`` steps the mesh)."""
         self.steps += 1
+        self._ranges.append(np.ptp(self.layout.profile_of(u), axis=0))
         if self.adapt_every and self.steps % self.adapt_every == 0:
             u, tangent = self.remesh(u, tangent)
         else:
@@ -289,9 +312,11 @@ class PeriodicProblem(ContinuationProblem):
         where the test's secant between the two points (both put on the current mesh) vanishes
         (half way for LPC and BPC); if it fails from there, from the zero of the test on the branch
         found by the engine's secant search, then from its zero between the point before and the
-        one before that (on the nearly nonsmooth freeplay models the systems' second derivatives
-        are large and Newton's reach short, and at a fold sharp for the step the tangents oriented
-        along the chord put the sign change one step earlier than the engine's). NS is
+        one before that, then from the points after and before themselves (on the nearly nonsmooth
+        freeplay models the systems' second derivatives are large and Newton's reach short, at a
+        fold sharp for the step the tangents oriented along the chord put the sign change one step
+        earlier than the engine's, and on a coarse mesh a fold at a corner of the family can be
+        several close folds, the chord's start between them). NS is
         rejected without a complex pair near the unit circle (a real pair with ``mu_i mu_j = 1`` is
         a neutral saddle), and where its system converges to ``theta = 0`` or ``pi`` (the
         eigenfunction of the trivial multiplier solves it with ``theta = 0`` on every orbit), or
@@ -314,7 +339,7 @@ class PeriodicProblem(ContinuationProblem):
             fraction = a / (a - b)
         where = f"{name} detected at {self.parameters[0]} = {self.natural(ua):.10g}"
         failures = []
-        for how in ("chord", "secant search", "secant search a step earlier"):
+        for how in ("chord", "secant search", "secant search a step earlier", "point after", "point before"):
             x0 = self._location_start(name, how, ua, ub, fraction)
             if x0 is None:
                 failures.append(f"no start from the {how}")
@@ -329,6 +354,8 @@ class PeriodicProblem(ContinuationProblem):
 
     def _location_start(self, name: str, how: str, ua: np.ndarray, ub: np.ndarray, fraction: float):
         """The orbit Newton on the defining system starts from (``None`` if there is none)."""
+        if how.startswith("point"):
+            return ub if how == "point after" else ua
         if how == "secant search a step earlier":
             if len(self._recent) < 3:
                 return None

@@ -1,0 +1,216 @@
+"""Numeric defining systems of folds, flips and tori of cycles (LPC, PD, NS), from one compiled kernel.
+
+The systems of :mod:`flutter_casadi.periodic.cycle_bifurcations` are, interval by interval, the
+collocation rows ``r_i(Y_i, T, h_i, p)`` and the collocated variational rows
+
+    s_i = dr_i/dY_i V_i + dr_i/dT v_T
+
+of an eigenfunction ``V`` (LPC: ``w = (w_y, w_T)``; PD: ``v``, ``v_T = 0``; NS: ``a`` and ``b``,
+each with ``v_T = 0``), plus rows linear in the unknowns but for ``theta`` (periodicity and phase of
+the orbit, the eigenfunction's boundary condition, its normalisation). So ``H`` and ``H_u`` follow
+from one small kernel
+
+    (Y_i, T, h_i, p, V_i, v_T) -> (r_i, s_i and their derivatives in Y_i, T and p)
+
+mapped over the intervals and generated as C (one library per model and ``NCOL``; the free
+parameters and their scales are applied outside), and the values are scattered into ``H_u``'s fixed
+CSC pattern, as :mod:`flutter_casadi.periodic.assembly` does for ``G``. An evaluation costs about a
+millisecond at ``N = 300`` where building the symbolic ``H_u`` costs seconds. The BPC system (it
+holds ``G_x^T psi``) is not assembled here.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+
+from .. import codegen
+from ..evaluation import Evaluator
+from ..scales import to_natural
+from .assembly import _csc_pattern
+from .collocation import interval_node_indices
+
+if TYPE_CHECKING:
+    from .cycle_bifurcations import CycleBifurcationSystem
+
+ASSEMBLED = ("LPC", "PD", "NS")
+
+
+class CycleBifurcationAssembly:
+    """``H(u, data)`` and ``H_u(u, data)`` (scipy CSC) of an LPC, PD or NS defining system.
+
+    The unknowns, equations and data are those of the :class:`CycleBifurcationSystem` given (in the
+    order of its symbolic ``residual``, which they equal to rounding).
+    """
+
+    def __init__(self, system: CycleBifurcationSystem):
+        if system.kind not in ASSEMBLED:
+            raise ValueError(f"no numeric assembly of the {system.kind} system")
+        self.system = system
+        col, lay = system.collocation, system.layout
+        self.layout = lay
+        n, m, N = lay.n_states, lay.ncol, lay.ntst
+        self.rows, self.cols = n * m, n * (m + 1)
+        self.intervals = interval_node_indices(N, m)
+        self.eigen = {"LPC": 1, "PD": 1, "NS": 2}[system.kind]  # variational blocks
+        Y, V = ca.SX.sym("Y", self.cols), ca.SX.sym("V", self.cols)
+        T, h, vT = ca.SX.sym("T"), ca.SX.sym("h"), ca.SX.sym("vT")
+        p = ca.SX.sym("p", lay.n_params)
+        r = ca.vec(col._interval(ca.reshape(Y, n, m + 1), T, h, p))
+        r_Y, r_T = ca.jacobian(r, Y), ca.jacobian(r, T)
+        s = ca.mtimes(r_Y, V) + r_T * vT
+        outputs = [r, r_Y, r_T, ca.jacobian(r, p), s, ca.jacobian(s, Y), ca.jacobian(s, T), ca.jacobian(s, p)]
+        name = f"cycle_kernel_{codegen.c_identifier(system.model.name)}_{m}"
+        kernel = codegen.compiled(ca.Function(name, [Y, T, h, p, V, vT], [ca.densify(x) for x in outputs]), order=0)
+        self._kernel = Evaluator(kernel.map(f"{name}_map", "serial", N, [1, 3, 5], []))
+        self.slots = [system.model.check_param(q) for q in system.free]
+        self.shape = (system.n_equations, system.n_unknowns)
+        self._pattern()
+
+    # --- the fixed pattern --------------------------------------------------------------------
+    def _pattern(self) -> None:
+        """Row and column indices of every entry of ``H_u``, in the order :meth:`_values` lists them."""
+        lay, sysm = self.layout, self.system
+        n, N, P, nm = lay.n_states, lay.ntst, lay.period, self.rows
+        A, mf = sysm.aux.start, sysm.n_free
+        ycols = (self.intervals[:, :, None] * n + np.arange(n)).reshape(N, self.cols)  # (N, cols)
+        block_rows = np.arange(N)[:, None, None] * nm + np.arange(nm)[None, :, None]
+        states = np.arange(n)
+
+        def block(row0: int, col0: int):  # interval Jacobian blocks (N, nm, cols)
+            return (row0 + block_rows).repeat(self.cols, 2).ravel(), np.broadcast_to(
+                col0 + ycols[:, None, :], (N, nm, self.cols)
+            ).ravel()
+
+        def column(row0: int, c: int):  # one value per collocation row, all in column c
+            return row0 + np.arange(N * nm), np.full(N * nm, c)
+
+        def dense(row: int, col0: int, size: int):
+            return np.full(size, row), col0 + np.arange(size)
+
+        parts = [block(0, 0), column(0, P)] + [column(0, P + 1 + k) for k in range(mf)]
+        parts += [(N * nm + states, states), (N * nm + states, P - n + states)]
+        for e in range(self.eigen):
+            row0 = P + e * N * nm
+            parts += [block(row0, 0), column(row0, P)] + [column(row0, P + 1 + k) for k in range(mf)]
+            parts.append(block(row0, A + e * P))
+            if sysm.kind == "LPC":
+                parts.append(column(row0, A + P))
+        rb = P + self.eigen * N * nm  # the eigenfunction's boundary rows
+        if sysm.kind in ("LPC", "PD"):
+            parts += [(rb + states, A + states), (rb + states, A + P - n + states)]
+        else:
+            b0, theta = A + P, A + 2 * P
+            for k, (end, first, second) in enumerate([(A, A, b0), (b0, A, b0)]):
+                rows = rb + k * n + states
+                parts += [(rows, end + P - n + states), (rows, first + states), (rows, second + states)]
+                parts.append((rows, np.full(n, theta)))
+        rd = rb + self.eigen * n  # the dense rows: phase, then the normalisations
+        parts.append(dense(rd, 0, P))
+        if sysm.kind == "LPC":
+            parts += [dense(rd + 1, A, P), dense(rd + 2, A, P + 1)]
+        elif sysm.kind == "PD":
+            parts.append(dense(rd + 1, A, P))
+        else:
+            parts += [dense(rd + 1, A, 2 * P), dense(rd + 2, A, 2 * P)]
+        rows, cols = (np.concatenate([np.asarray(p[i]) for p in parts]) for i in (0, 1))
+        self._csc = _csc_pattern(rows, cols)
+
+    # --- evaluation -----------------------------------------------------------------------------
+    def _arguments(self, u: np.ndarray, data: np.ndarray):
+        """Interval node values, ``T``, widths, natural parameters and ``dp/dq`` of the free ones."""
+        lay, sysm = self.layout, self.system
+        p = np.array(data[lay.params_block], dtype=float)
+        q = u[lay.parameter : lay.parameter + sysm.n_free]
+        for slot, value, scale in zip(self.slots, q, sysm.scales, strict=True):
+            p[slot] = to_natural(value, scale)
+        dp_dq = np.array(
+            [p[s] * np.log(10.0) if sc == "log" else 1.0 for s, sc in zip(self.slots, sysm.scales, strict=True)]
+        )
+        return self._nodes(u[: lay.period]), u[lay.period], np.diff(data[lay.mesh_block]), p, dp_dq
+
+    def _nodes(self, profile: np.ndarray) -> np.ndarray:
+        return np.asarray(profile).reshape(self.layout.n_nodes, self.layout.n_states)[self.intervals].ravel()
+
+    def _eigenfunctions(self, u: np.ndarray) -> list[tuple[np.ndarray, float]]:
+        """``(V, v_T)`` of each variational block."""
+        P, aux = self.layout.period, u[self.system.aux]
+        if self.system.kind == "LPC":
+            return [(aux[:P], float(aux[P]))]
+        return [(aux[e * P : (e + 1) * P], 0.0) for e in range(self.eigen)]
+
+    def _evaluate(self, u: np.ndarray, data: np.ndarray):
+        Y, T, h, p, dp_dq = self._arguments(u, data)
+        out = [self._kernel(Y, [T], h, p, self._nodes(V), [vT]) for V, vT in self._eigenfunctions(u)]
+        return out, dp_dq
+
+    def _phase(self, data: np.ndarray) -> np.ndarray:
+        return self.system.collocation.numeric.phase_coefficients(data[: self.layout.data_size]).ravel()
+
+    def residual(self, u: np.ndarray, data: np.ndarray) -> np.ndarray:
+        """``H`` at ``(u, data)``."""
+        lay, sysm = self.layout, self.system
+        n, P = lay.n_states, lay.period
+        out, _ = self._evaluate(u, data)
+        y, aux, ref = u[:P], u[sysm.aux], data[lay.data_size :]
+        c = self._phase(data)
+        parts = [out[0][0].ravel(order="F"), y[:n] - y[P - n :]]
+        parts += [o[4].ravel(order="F") for o in out]
+        if sysm.kind == "LPC":
+            parts += [aux[:n] - aux[P - n : P], [c @ y, c @ aux[:P], ref @ aux - 1.0]]
+        elif sysm.kind == "PD":
+            parts += [aux[:n] + aux[P - n :], [c @ y, ref @ aux - 1.0]]
+        else:
+            a, b, theta = aux[:P], aux[P : 2 * P], aux[-1]
+            cs, sn = np.cos(theta), np.sin(theta)
+            a0, b0 = ref[:P], ref[P:]
+            parts += [
+                a[P - n :] - cs * a[:n] + sn * b[:n],
+                b[P - n :] - sn * a[:n] - cs * b[:n],
+                [c @ y, a0 @ a + b0 @ b - 1.0, a0 @ b - b0 @ a],
+            ]
+        return np.concatenate(parts)
+
+    def jacobian(self, u: np.ndarray, data: np.ndarray) -> sp.csc_matrix:
+        """``H_u`` at ``(u, data)``: exact and sparse, on its fixed pattern."""
+        order, indices, indptr = self._csc
+        return sp.csc_matrix((self._values(u, data)[order], indices, indptr), shape=self.shape)
+
+    def _values(self, u: np.ndarray, data: np.ndarray) -> np.ndarray:
+        """The entries of ``H_u`` in the order of :meth:`_pattern`."""
+        lay, sysm = self.layout, self.system
+        n, N, P = lay.n_states, lay.ntst, lay.period
+        out, dp_dq = self._evaluate(u, data)
+
+        def blocks(side_by_side: np.ndarray, width: int) -> np.ndarray:  # (nm, width N) -> (N, nm, width)
+            return side_by_side.reshape(self.rows, N, width).transpose(1, 0, 2)
+
+        def orbit_columns(Y_part, T_part, p_part) -> list[np.ndarray]:
+            p_blocks = blocks(p_part, lay.n_params)
+            free = [p_blocks[:, :, slot].ravel() * d for slot, d in zip(self.slots, dp_dq, strict=True)]
+            return [blocks(Y_part, self.cols).ravel(), T_part.ravel(order="F"), *free]
+
+        _, r_Y, r_T, r_p = out[0][:4]
+        values = orbit_columns(r_Y, r_T, r_p) + [np.ones(n), -np.ones(n)]
+        r_Y_blocks = blocks(r_Y, self.cols).ravel()
+        for o in out:
+            values += orbit_columns(o[5], o[6], o[7])
+            values.append(r_Y_blocks)
+            if sysm.kind == "LPC":
+                values.append(r_T.ravel(order="F"))
+        aux, ref, c = u[sysm.aux], data[lay.data_size :], self._phase(data)
+        if sysm.kind == "LPC":
+            values += [np.ones(n), -np.ones(n), c, c, ref]
+        elif sysm.kind == "PD":
+            values += [np.ones(n), np.ones(n), c, ref]
+        else:
+            a, b, theta = aux[:P], aux[P : 2 * P], aux[-1]
+            cs, sn = np.cos(theta), np.sin(theta)
+            a0, b0 = ref[:P], ref[P:]
+            values += [np.ones(n), np.full(n, -cs), np.full(n, sn), sn * a[:n] + cs * b[:n]]
+            values += [np.ones(n), np.full(n, -sn), np.full(n, -cs), -cs * a[:n] + sn * b[:n]]
+            values += [c, np.concatenate([a0, b0]), np.concatenate([-b0, a0])]
+        return np.concatenate(values)
