@@ -64,7 +64,8 @@ class CycleBifurcationAssembly:
         s = ca.mtimes(r_Y, V) + r_T * vT
         outputs = [r, r_Y, r_T, ca.jacobian(r, p), s, ca.jacobian(s, Y), ca.jacobian(s, T), ca.jacobian(s, p)]
         name = f"cycle_kernel_{codegen.c_identifier(system.model.name)}_{m}"
-        kernel = codegen.compiled(ca.Function(name, [Y, T, h, p, V, vT], [ca.densify(x) for x in outputs]), order=0)
+        kernel = ca.Function(name, [Y, T, h, p, V, vT], [ca.densify(x) for x in outputs])
+        kernel = codegen.compiled(kernel, order=0)
         self._kernel = Evaluator(kernel.map(f"{name}_map", "serial", N, [1, 3, 5], []))
         self.slots = [system.model.check_param(q) for q in system.free]
         self.shape = (system.n_equations, system.n_unknowns)
@@ -127,9 +128,8 @@ class CycleBifurcationAssembly:
         q = u[lay.parameter : lay.parameter + sysm.n_free]
         for slot, value, scale in zip(self.slots, q, sysm.scales, strict=True):
             p[slot] = to_natural(value, scale)
-        dp_dq = np.array(
-            [p[s] * np.log(10.0) if sc == "log" else 1.0 for s, sc in zip(self.slots, sysm.scales, strict=True)]
-        )
+        scales = zip(self.slots, sysm.scales, strict=True)
+        dp_dq = np.array([p[s] * np.log(10.0) if sc == "log" else 1.0 for s, sc in scales])
         return self._nodes(u[: lay.period]), u[lay.period], np.diff(data[lay.mesh_block]), p, dp_dq
 
     def _nodes(self, profile: np.ndarray) -> np.ndarray:

@@ -226,7 +226,7 @@ def _add_marks(problem: PeriodicProblem, branch: Branch, marks: Sequence[float])
 def _end_at_homoclinic(problem: PeriodicProblem, branch: Branch, hom_ratio: float) -> None:
     """Append the blown-up orbit as the branch's last point, labelled HOM (and EP, the end)."""
     u = problem.blown_up
-    point = _append_orbit(problem, branch, u)
+    _append_orbit(problem, branch, u)
     sp = problem.special_point(Event("HOM", u, False), branch.n_points - 1)
     sp.data["period_ratio"] = hom_ratio
     sp.data["located"] = False  # the homoclinic orbit itself is approximated, not located
