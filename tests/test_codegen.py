@@ -253,6 +253,29 @@ def test_collocation_assembly_equals_the_symbolic_residual_and_jacobian(monkeypa
     assert blocks.shape == (lay.ntst, rows, cols) and abs(blocks[0] - first).max() <= 1e-13 * abs(first).max()
 
 
+@pytest.mark.parametrize("kind", ["LPC", "PD", "NS"])
+@pytest.mark.parametrize("free", [("K_theta",), ("K_theta", "K_psi")])
+def test_cycle_bifurcation_assembly_equals_the_symbolic_system(kind, free):
+    """The LPC/PD/NS defining systems from the compiled interval kernel against their SX residual and
+    CasADi Jacobian, one and two free parameters (the first on a log scale): to 1e-13."""
+    from flutter_casadi.periodic.cycle_bifurcations import CycleBifurcationSystem
+
+    rng = np.random.default_rng(5)
+    scales = ["log", "linear"][: len(free)]
+    system = CycleBifurcationSystem(load_model("basic-freeplay"), kind, free, scales, 9, 4)
+    x, orbit_data = _freeplay_orbit_data(system.collocation, rng)
+    lay = system.layout
+    q = [np.log10(0.15), 0.3][: len(free)]
+    u = np.concatenate([x[: lay.parameter], q, rng.standard_normal(system.aux_size)])
+    data = np.concatenate([orbit_data, rng.standard_normal(system.reference_size)])
+    (H,), (J,) = Evaluator(system.residual)(u, data), Evaluator(system.jacobian)(u, data)
+    assert system.numeric is not None
+    assert_close(system.H(u, data), H, 1e-13)
+    J_numeric = system.H_u(u, data)
+    assert J_numeric.shape == J.shape == (system.n_equations, system.n_unknowns)
+    assert abs(J_numeric - J).max() <= 1e-13 * abs(J).max()
+
+
 @needs_cc
 def test_compiled_and_vm_paths_give_the_same_continuation_points(monkeypatch):
     """An orbit family of the Hopf normal form followed with generated C and with CasADi's VM: the
