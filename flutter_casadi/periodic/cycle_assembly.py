@@ -10,10 +10,11 @@ each with ``v_T = 0``), plus rows linear in the unknowns but for ``theta`` (peri
 the orbit, the eigenfunction's boundary condition, its normalisation). So ``H`` and ``H_u`` follow
 from one small kernel
 
-    (Y_i, T, h_i, p, V_i, v_T) -> (r_i, s_i and their derivatives in Y_i, T and p)
+    (Y_i, T, h_i, p, V_i, v_T) -> (r_i, s_i and their derivatives in Y_i, T and the free parameters)
 
-mapped over the intervals and generated as C (one library per model and ``NCOL``; the free
-parameters and their scales are applied outside), and the values are scattered into ``H_u``'s fixed
+mapped over the intervals and generated as C (one library per model, free parameters and ``NCOL``;
+their scales are applied outside; a kernel too large to compile quickly runs on CasADi's VM), and
+the values are scattered into ``H_u``'s fixed
 CSC pattern, as :mod:`flutter_casadi.periodic.assembly` does for ``G``. An evaluation costs about a
 millisecond at ``N = 300`` where building the symbolic ``H_u`` costs seconds. The BPC system (it
 holds ``G_x^T psi``) is not assembled here.
@@ -37,6 +38,9 @@ if TYPE_CHECKING:
     from .cycle_bifurcations import CycleBifurcationSystem
 
 ASSEMBLED = ("LPC", "PD", "NS")
+# kernels up to this size are compiled (basic-freeplay: 4.4k instructions, 2 s of cc); larger ones
+# (gimballed-freeplay: 32k, over a minute of cc for a few evaluations per location) run on the VM
+COMPILE_INSTRUCTIONS = 15_000
 
 
 class CycleBifurcationAssembly:
@@ -56,18 +60,21 @@ class CycleBifurcationAssembly:
         self.rows, self.cols = n * m, n * (m + 1)
         self.intervals = interval_node_indices(N, m)
         self.eigen = {"LPC": 1, "PD": 1, "NS": 2}[system.kind]  # variational blocks
+        self.slots = [system.model.check_param(q) for q in system.free]
         Y, V = ca.SX.sym("Y", self.cols), ca.SX.sym("V", self.cols)
         T, h, vT = ca.SX.sym("T"), ca.SX.sym("h"), ca.SX.sym("vT")
         p = ca.SX.sym("p", lay.n_params)
+        free = ca.vertcat(*[p[k] for k in self.slots])
         r = ca.vec(col._interval(ca.reshape(Y, n, m + 1), T, h, p))
-        r_Y, r_T = ca.jacobian(r, Y), ca.jacobian(r, T)
-        s = ca.mtimes(r_Y, V) + r_T * vT
-        outputs = [r, r_Y, r_T, ca.jacobian(r, p), s, ca.jacobian(s, Y), ca.jacobian(s, T), ca.jacobian(s, p)]
-        name = f"cycle_kernel_{codegen.c_identifier(system.model.name)}_{m}"
+        s = ca.jtimes(r, ca.vertcat(Y, T), ca.vertcat(V, vT))  # forward mode: half the terms of r_Y V
+        outputs = [r, ca.jacobian(r, Y), ca.jacobian(r, T), ca.jacobian(r, free)]
+        outputs += [s, ca.jacobian(s, Y), ca.jacobian(s, T), ca.jacobian(s, free)]
+        slots = "_".join(map(str, self.slots))
+        name = f"cycle_kernel_{codegen.c_identifier(system.model.name)}_{slots}_{m}"
         kernel = ca.Function(name, [Y, T, h, p, V, vT], [ca.densify(x) for x in outputs])
-        kernel = codegen.compiled(kernel, order=0)
+        if kernel.n_instructions() <= COMPILE_INSTRUCTIONS:
+            kernel = codegen.compiled(kernel, order=0)
         self._kernel = Evaluator(kernel.map(f"{name}_map", "serial", N, [1, 3, 5], []))
-        self.slots = [system.model.check_param(q) for q in system.free]
         self.shape = (system.n_equations, system.n_unknowns)
         self._pattern()
 
@@ -189,8 +196,8 @@ class CycleBifurcationAssembly:
             return side_by_side.reshape(self.rows, N, width).transpose(1, 0, 2)
 
         def orbit_columns(Y_part, T_part, p_part) -> list[np.ndarray]:
-            p_blocks = blocks(p_part, lay.n_params)
-            free = [p_blocks[:, :, slot].ravel() * d for slot, d in zip(self.slots, dp_dq, strict=True)]
+            p_blocks = blocks(p_part, len(self.slots))
+            free = [p_blocks[:, :, k].ravel() * d for k, d in enumerate(dp_dq)]
             return [blocks(Y_part, self.cols).ravel(), T_part.ravel(order="F"), *free]
 
         _, r_Y, r_T, r_p = out[0][:4]
