@@ -5,7 +5,7 @@
 special point HOM, the long-period approximation of a homoclinic orbit (AUTO's practice); the
 problem ends the branch through the engine's stop hook (:meth:`PeriodicProblem.stop_reason`).
 :func:`periodic_branches` follows the family of every located Hopf point of an equilibrium diagram
-(cut where it shrinks back onto an equilibrium), :func:`simulated_family` the family through the
+(ended where it shrinks back onto an equilibrium), :func:`simulated_family` the family through the
 orbit a time simulation settles on, both ways. Detections dropped on location (their defining
 system did not converge) are listed in ``branch.notes``.
 """
@@ -53,7 +53,8 @@ def periodic_branches(
     Each family starts from :meth:`PeriodicProblem.from_hopf` (amplitude ``amplitude`` times
     ``1 + |x0|``) and is continued in ``param`` within ``[lo, hi]``, with UZ points at ``marks``. A
     Hopf point where a family already computed from the same equilibrium branch ended is skipped
-    (the family from HB2 that returns to HB1 is not traced twice). ``branch.parent`` is the
+    (the family from HB2 that returns to HB1 is not traced twice); a family that shrinks back onto
+    an equilibrium ends there (:meth:`PeriodicProblem.has_collapsed`). ``branch.parent`` is the
     equilibrium branch and the index of its HB special point. A family whose period passes
     ``hom_ratio`` times its first orbit's ends at HOM (:func:`continue_orbits`). Each of
     ``orbit_starts`` (``{"state": [...], "t_end": T}``) adds the family through the orbit a time
