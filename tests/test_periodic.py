@@ -260,6 +260,31 @@ def test_periodic_branches_from_the_hopf_points_of_an_equilibrium_diagram():
     assert rel(uz.data["multipliers"][1], np.exp(-2 * 0.5 * np.pi)) < 1e-8 and uz.data["stable"]
 
 
+def test_family_from_one_hopf_point_to_another_ends_where_it_shrinks_back():
+    """``r' = r (mu (1 - mu) - r^2)``, ``theta' = w``: Hopf points at mu = 0 and 1 joined by the cycles
+    ``r^2 = mu (1 - mu)``. The family from mu = 0 ends as it shrinks onto the equilibrium at mu = 1
+    (it would run on through that Hopf point along the same orbits, phase shifted), never past it,
+    without the turn there as an LPC, and the Hopf point at mu = 1 starts no second family."""
+    from flutter_casadi.study import continuation
+
+    def rhs(y, p):
+        x, z = y[0], y[1]
+        a = p["mu"] * (1 - p["mu"]) - (x**2 + z**2)
+        return [a * x - p["w"] * z, p["w"] * x + a * z]
+
+    model = Model(name="two-hopf", states=["x", "z"], params={"mu": -0.5, "w": 2.0}, rhs=rhs)
+    branches = continuation(model, "mu", -0.5, 1.5, periodic=True, marks=[0.5])
+    (cycles,) = [b for b in branches if b.kind == "periodic"]
+    assert "shrank onto the equilibrium" in cycles.stop_reason
+    mu = cycles.column("mu")
+    assert np.all(np.diff(mu) > 0) and 1 - 1e-3 < mu[-1] <= 1 + 1e-9
+    assert cycles.special[-1].type == "EP" and cycles.special[-1].index == cycles.n_points - 1
+    assert not cycles.special_of("LPC", "BPC")  # the turn at the Hopf point is no fold of cycles
+    assert any("shrank onto the equilibrium" in note for note in cycles.notes)
+    (uz,) = cycles.special_of("UZ")
+    assert rel(uz.data["max"]["x"], 0.5) < 1e-8 and rel(uz.data["period"], np.pi) < 1e-10
+
+
 @pytest.mark.slow
 def test_freeplay_family_from_hb1_to_hb2_with_its_fold():
     """Figure 9's flutter branch: from HB1 (vertical start) over the LPC of the overhang back to HB2."""

@@ -273,15 +273,19 @@ def _append_orbit(problem: PeriodicProblem, branch: Branch, u: np.ndarray):
 
 
 def _end_on_equilibrium(problem: PeriodicProblem, branch: Branch) -> None:
-    """Append the orbit that shrank back onto the equilibrium (at another Hopf point) as the
-    family's last point, an EP (:meth:`PeriodicProblem.has_collapsed` ended the branch there)."""
+    """End the family at the orbit that shrank back onto the equilibrium (at another Hopf point),
+    an EP: appended as the last point unless it is the last one already
+    (:meth:`PeriodicProblem.has_collapsed` ended the branch there)."""
     u = problem.collapsed
     if u is None:
         return
-    point = _append_orbit(problem, branch, u)
-    end = problem.special_point(Event("EP", u, True), branch.n_points - 1)
-    end.data["located"] = True
-    branch.special.append(end)
+    if np.array_equal(u, branch.points[-1].u):
+        point = branch.points[-1]
+    else:
+        point = _append_orbit(problem, branch, u)
+        end = problem.special_point(Event("EP", u, True), branch.n_points - 1)
+        end.data["located"] = True
+        branch.special.append(end)
     value = point.values[problem.parameters[0]]
     branch.stop_reason = (
         f"the orbits shrank onto the equilibrium at {problem.parameters[0]} = {value:.10g} (HB)"
@@ -290,7 +294,7 @@ def _end_on_equilibrium(problem: PeriodicProblem, branch: Branch) -> None:
 
 def _ends_at(branch: Branch, hb: SpecialPoint, param: str, lo: float, hi: float, scale: str) -> bool:
     """Whether ``branch`` ended (shrinking to an equilibrium) at the Hopf point ``hb``: its last
-    orbit's parameter within 1e-4 of the range (on ``scale``) and its box of extrema around ``hb``'s
+    orbit's parameter within 1e-3 of the range (on ``scale``) and its box of extrema around ``hb``'s
     equilibrium (not around a mirror image at the same parameter)."""
     last = branch.points[-1]
     span = to_internal(hi, scale) - to_internal(lo, scale)
@@ -300,7 +304,7 @@ def _ends_at(branch: Branch, hb: SpecialPoint, param: str, lo: float, hi: float,
     hi_, lo_ = (np.array([last.values[f"{m}_{s}"] for s in branch.state_names]) for m in ("max", "min"))
     around = bool(np.all((lo_ - tol <= x) & (x <= hi_ + tol)))
     return (
-        abs(here - there) < 1e-4 * span and around and not branch.stop_reason.startswith("reached the bound")
+        abs(here - there) < 1e-3 * span and around and not branch.stop_reason.startswith("reached the bound")
     )
 
 

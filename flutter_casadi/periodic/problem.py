@@ -50,6 +50,7 @@ from .mesh import adapt_mesh, mesh_error
 NEWTON_TOL = 1e-10
 ANGLE_TOL = 1e-4  # an NS point with sin(theta) below this is the multiplier +-1, not a torus
 TRIVIAL_TOL = 0.1  # an NS point needs a multiplier this near 1 besides its pair (the trivial one)
+SHRUNK = 0.01  # a located orbit this much smaller than both points' is the Hopf point, no bifurcation
 
 
 def orbit_samples(point: Point, n_states: int, samples: int = 400) -> tuple[np.ndarray, np.ndarray]:
@@ -201,14 +202,13 @@ class PeriodicProblem(ContinuationProblem):
         A period above ``max_period`` (the orbit is kept in ``blown_up``: the family's end at a
         homoclinic orbit, labelled HOM by :func:`~flutter_casadi.periodic.families.continue_orbits`),
         a state leaving its bound in ``state_bounds``, or, with ``end_on_collapse``, an orbit that
-        shrank back onto an equilibrium (kept in ``collapsed``; :meth:`has_collapsed`).
+        shrank back onto an equilibrium (:meth:`has_collapsed`).
         """
         T = u[self.layout.period]
         if self.max_period is not None and self.max_period < T:
             self.blown_up = np.array(u, float)
             return f"period {T:.6g} above max_period = {self.max_period:.6g}"
         if self.end_on_collapse and self.has_collapsed(u):
-            self.collapsed = np.array(u, float)
             return "the orbits shrank onto the equilibrium"
         for name, bound in self.state_bounds.items():
             if np.max(np.abs(self.layout.profile_of(u)[:, self.state_names.index(name)])) > bound:
@@ -216,19 +216,34 @@ class PeriodicProblem(ContinuationProblem):
         return None
 
     def has_collapsed(self, u: np.ndarray) -> bool:
-        """Whether orbit ``u`` shrank back onto an equilibrium: its amplitude ``max_s r_s / R_s``
-        (``r_s = max - min`` of state ``s`` over the orbit, ``R_s`` its largest on the branch so
-        far) below four times the first orbit's, after some orbit's passed ten times that.
+        """Whether the family shrank back onto an equilibrium at orbit ``u`` or just before it.
 
-        The family from a Hopf point that reaches another Hopf point runs on through it, along the
-        same orbits with their phase shifted, unless it ends there; near that end the freeplay
-        Hopf points are nearly degenerate, the steps tiny and the tests noise.
+        With the amplitude ``max_s r_s / R_s`` of each orbit (``r_s = max - min`` of state ``s``
+        over the orbit, ``R_s`` its largest on the branch so far), once some orbit's has passed ten
+        times the first orbit's: ``u``'s below four times the first orbit's (``collapsed`` is
+        ``u``), or the last accepted orbit's a minimum smaller than its differences to both
+        neighbours, ``u`` included: the amplitude went through zero between steps, the family
+        through the Hopf point (``collapsed`` is that orbit, the branch's last point).
+
+        A family from a Hopf point that reaches another one runs on through it, along the same
+        orbits with their phase shifted, unless it ends there; near that end the freeplay Hopf points
+        are nearly degenerate, the steps tiny and the tests noise.
         """
         if not self._ranges:
             return False
         r = np.array([*self._ranges, np.ptp(self.layout.profile_of(u), axis=0)])
         amplitude = np.max(r / np.maximum(r.max(axis=0), 1e-300), axis=1)
-        return bool(np.any(amplitude > 10 * amplitude[0]) and amplitude[-1] < 4 * amplitude[0])
+        if not np.any(amplitude > 10 * amplitude[0]):
+            return False
+        if amplitude[-1] < 4 * amplitude[0]:
+            self.collapsed = np.array(u, float)
+            return True
+        if amplitude.size >= 3:
+            before, low, after = amplitude[-3:]
+            if low < min(before - low, after - low):
+                self.collapsed = self._recent[-1][1] if self._recent else None
+                return self.collapsed is not None
+        return False
 
     def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Update the phase reference (and every ``adapt_every`` steps the mesh)."""
@@ -323,8 +338,10 @@ class PeriodicProblem(ContinuationProblem):
         where no other multiplier is near 1 (the pair is then the trivial multiplier and a fold's,
         a Jordan block the discretisation has split onto the unit circle). A
         detection whose system converges from no start, or farther than twice the step from it, or
-        to a point located before (the branch retracing itself), is dropped (``None``) and noted in
-        :attr:`dropped`.
+        to a point located before (the branch retracing itself), or to an orbit of a hundredth the
+        size of both points' (the family passing through a Hopf point turns back there, and the
+        trivial orbits cross it: an LPC and a BPC of the equilibrium itself), is dropped (``None``)
+        and noted in :attr:`dropped`.
         """
         if name == "NS":
             mu = np.concatenate([before.spectrum, after.spectrum])
@@ -345,6 +362,8 @@ class PeriodicProblem(ContinuationProblem):
                 failures.append(f"no start from the {how}")
                 continue
             event, why = self._solve_defining_system(name, x0, step)
+            if event is not None and _size(self, event.u) < SHRUNK * min(_size(self, ua), _size(self, ub)):
+                event, why = None, "its orbit shrank onto the equilibrium (the Hopf point the family passes)"
             if event is not None:
                 event.data["started_from"] = how
                 return event
@@ -504,6 +523,11 @@ class PeriodicProblem(ContinuationProblem):
         problem.reference = problem.layout.profile_of(u).copy()
         problem.start = u
         return problem
+
+
+def _size(problem: PeriodicProblem, u: np.ndarray) -> float:
+    """The largest range ``max - min`` of a state over the orbit ``u`` (at its nodes)."""
+    return float(np.ptp(problem.layout.profile_of(u), axis=0).max())
 
 
 def _on_scale(model: Model, param: str, scale: str) -> Model:
