@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import connected_components
 
 from .errors import ConvergenceError
 
@@ -101,6 +102,13 @@ def newton(
     raise ConvergenceError(f"{what}: no convergence in {max_iter} iterations (residual {res:.2e})")
 
 
+def unit(size: int, index: int) -> np.ndarray:
+    """The ``index``-th unit vector of length ``size`` (``index`` may count from the end)."""
+    e = np.zeros(size)
+    e[index] = 1.0
+    return e
+
+
 def with_row(A: sp.spmatrix, row: np.ndarray) -> sp.csc_matrix:
     """``[A; row^T]`` in CSC, ``row`` dense (every entry kept): one pass over ``A``'s entries."""
     A = A.tocsc() if sp.issparse(A) else sp.csc_matrix(A)
@@ -173,16 +181,8 @@ def _lu_sign(lu: spla.SuperLU) -> float:
 
 
 def _parity(perm: np.ndarray) -> int:
-    """Sign of a permutation from its cycle decomposition."""
-    seen = np.zeros(len(perm), bool)
-    sign = 1
-    for i in range(len(perm)):
-        if not seen[i]:
-            j, length = i, 0
-            while not seen[j]:
-                seen[j] = True
-                j = perm[j]
-                length += 1
-            if length % 2 == 0:
-                sign = -sign
-    return sign
+    """Sign of a permutation, ``(-1)^(n - cycles)``: its cycles are the components of its graph."""
+    n = len(perm)
+    graph = sp.csr_matrix((np.ones(n), (np.arange(n), np.asarray(perm))), shape=(n, n))
+    cycles, _ = connected_components(graph, directed=True, connection="weak")
+    return -1 if (n - cycles) % 2 else 1

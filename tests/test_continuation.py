@@ -1,11 +1,15 @@
-"""The continuation engine: clean stops, kept points, step control, user points."""
+"""The continuation engine: clean stops, kept points, step control, user points, determinant signs."""
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from flutter_casadi import Model
 from flutter_casadi.continuation import Mark, Settings, continue_branch
 from flutter_casadi.equilibria import EquilibriumProblem
+from flutter_casadi.newton import determinant_sign, factorize
 
 
 def circle_problem():
@@ -100,3 +104,15 @@ def test_a_problem_stop_hook_ends_the_branch_before_the_point():
     x = branch.column("x")
     assert np.all(x >= 0) and x[-1] < 0.1  # every point kept up to the stop, none past it
     assert branch.special[-1].type == "EP" and branch.special[-1].index == branch.n_points - 1
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(61, 160), seed=st.integers(0, 10_000))
+def test_determinant_sign_from_the_sparse_lu_equals_numpys(n, seed):
+    """``sign det A`` from SuperLU's factors and the parities of its row and column permutations
+    (the BP test, and the tangent's factorisation that supplies it) against numpy's ``slogdet``."""
+    rng = np.random.default_rng(seed)
+    A = sp.random(n, n, density=0.05, random_state=seed) + sp.diags(rng.standard_normal(n))
+    expected = np.linalg.slogdet(A.toarray())[0]
+    _, sign = factorize(A, with_sign=True)
+    assert determinant_sign(A) == expected == sign

@@ -40,7 +40,7 @@ import scipy.sparse as sp
 from ..errors import ConvergenceError, InputError
 from ..evaluation import Evaluator
 from ..model import Model
-from ..newton import newton, solve_sparse
+from ..newton import newton, solve_sparse, unit
 from ..scales import natural_expression
 from .collocation import CollocationSystem, Mesh
 from .cycle_assembly import ASSEMBLED, CycleBifurcationAssembly
@@ -213,7 +213,7 @@ class CycleBifurcationSystem:
         rng = np.random.default_rng(0)
         if self.kind == "LPC":
             row = rng.uniform(0.5, 1.5, lay.size)
-            w = solve_sparse(sp.vstack([J, row[None, :]], format="csc"), np.eye(lay.size)[-1])
+            w = solve_sparse(sp.vstack([J, row[None, :]], format="csc"), unit(lay.size, -1))
             return w[:-1] / np.linalg.norm(w[:-1])
         if self.kind == "PD":
             return floquet_eigenfunction(J, lay.n_states, lay.ncol, lay.ntst, -1.0).real

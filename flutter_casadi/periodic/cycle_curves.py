@@ -29,7 +29,7 @@ from ..branch import Branch, Point, SpecialPoint, join_opposite
 from ..continuation import Settings, _arclength_system, continue_branch, locate_on_branch
 from ..errors import ConvergenceError, InputError
 from ..model import Model
-from ..newton import newton
+from ..newton import newton, unit
 from ..problem import ContinuationProblem, Event
 from ..scales import check_scale, to_internal, to_natural
 from .collocation import Mesh
@@ -110,7 +110,7 @@ class CycleBifurcationCurve(ContinuationProblem):
 
     def _start(self, guess: np.ndarray) -> np.ndarray:
         """The curve's point at the given ``q2``: Newton on ``[H(u); u_q2 - q2] = 0``."""
-        row = np.eye(self.n_unknowns)[self.parameter_index + 1]
+        row = unit(self.n_unknowns, self.parameter_index + 1)
         return self._correct(guess, row, f"{self.kind} (start of the curve)")
 
     def _correct(self, guess: np.ndarray, row: np.ndarray, what: str) -> np.ndarray:
@@ -340,7 +340,7 @@ def cycle_bifurcation_curve(
         bounds[i + k] = (to_internal(lo, scale), to_internal(hi, scale))
     span = max(hi - lo for lo, hi in bounds.values())
     settings = settings or Settings.for_span(span, 200, 50, corrector="newton")
-    direction = np.eye(problem.n_unknowns)[i + 1]
+    direction = unit(problem.n_unknowns, i + 1)
     label = f"{special_point.type} curve" if progress else None
     halves = []
     for sign in (-1.0, 1.0):

@@ -23,6 +23,7 @@ from ..branch import Branch, Point, SpecialPoint, join_opposite
 from ..continuation import Settings, continue_branch
 from ..errors import InputError
 from ..model import Model
+from ..newton import unit
 from ..problem import Event
 from .collocation import Mesh
 from .problem import PeriodicProblem
@@ -154,7 +155,7 @@ def homoclinic_curve(
         bounds[index] = (lo, hi)
     span = max(hi - lo for lo, hi in bounds.values())
     settings = settings or Settings.for_span(span, 200, 50, corrector="newton")
-    direction = np.eye(problem.n_unknowns)[lay.period]
+    direction = unit(problem.n_unknowns, lay.period)
     halves = []
     for sign in (-1.0, 1.0):
         problem.mesh, problem.reference = mesh, lay.profile_of(problem.start).copy()

@@ -39,7 +39,7 @@ from ..branch import Point, SpecialPoint
 from ..continuation import _arclength_system, _bordered, locate_on_branch
 from ..errors import ConvergenceError, InputError
 from ..model import Model
-from ..newton import determinant_sign, newton, solve_sparse
+from ..newton import determinant_sign, newton, solve_sparse, unit
 from ..problem import ContinuationProblem, Event
 from ..scales import check_scale, natural_expression, to_internal, to_natural
 from .collocation import CollocationSystem, Mesh, OrbitLayout
@@ -395,7 +395,7 @@ class PeriodicProblem(ContinuationProblem):
         if name == "BPC":
             return determinant_sign(J)
         try:
-            t = solve_sparse(J, np.eye(self.layout.size)[-1], **self.lu_options)
+            t = solve_sparse(J, unit(self.layout.size, -1), **self.lu_options)
         except (RuntimeError, ValueError):
             return np.nan
         return (
