@@ -139,22 +139,28 @@ def test_period_doubling_curve_is_nu_equals_a_mu(flip_branch):
 
 
 def test_torus_curve_with_its_strong_resonances(torus_branch):
-    """Along ``nu = a mu`` the angle ``2 pi om2 / (w0 + mu)`` passes 2 pi / 3 at mu = 1.5 (1:3) and
-    pi / 2 at mu = 2.5 (1:4); between mu = 0.8 and 1.2 there is none."""
+    """Along ``nu = a mu`` the angle ``2 pi om2 / (w0 + mu)`` passes pi at mu = 0.5 (1:2), 2 pi / 3 at
+    mu = 1.5 (1:3) and pi / 2 at mu = 2.5 (1:4); between mu = 0.8 and 1.2 there is none. (At 1:2 the
+    double multiplier -1 leaves the torus system singular, and R2 is interpolated by the secant
+    search: to 1e-6.)"""
     (ns,) = torus_branch.special_of("NS")
     model = torus_model()
-    ranges = [(0.0, 2.0), (0.8, 3.0)]
+    ranges = [(0.0, 2.0), (0.3, 3.0)]
     curve = cycle_bifurcation_curve(model, torus_branch, ns, ["nu", "mu"], ranges, settings=CURVE_STEPS)
-    mu, nu = curve.column("mu"), curve.column("nu")
+    found = {s.type: s for s in curve.special if s.type.startswith("R")}
+    exact = np.arange(curve.n_points) != found["R2"].index  # every point but the interpolated R2
+    mu, nu = curve.column("mu")[exact], curve.column("nu")[exact]
     assert curve.kind == "NS" and mu.max() == pytest.approx(3.0)
     assert np.max(np.abs(nu - A * mu)) < 1e-8
-    assert np.max(np.abs(curve.column("period") - 2 * np.pi / (W0 + mu))) < 1e-9
-    assert np.max(np.abs(curve.column("angle") - 2 * np.pi * OM2 / (W0 + mu))) < 1e-8
-    found = {s.type: s for s in curve.special if s.type.startswith("R")}
-    assert sorted(found) == ["R3", "R4"]
+    assert np.max(np.abs(curve.column("period")[exact] - 2 * np.pi / (W0 + mu))) < 1e-9
+    folded = np.abs(np.angle(np.exp(2j * np.pi * OM2 / (W0 + mu))))  # the angle reported, in [0, pi]
+    assert np.max(np.abs(curve.column("angle")[exact] - folded)) < 1e-8
+    assert sorted(found) == ["R2", "R3", "R4"]
+    assert abs(found["R2"].params["mu"] - 0.5) < 1e-6 and abs(found["R2"].data["k"] + 1) < 1e-10
     assert abs(found["R3"].params["mu"] - 1.5) < 1e-8 and abs(found["R3"].data["k"] + 0.5) < 1e-10
     assert abs(found["R4"].params["mu"] - 2.5) < 1e-8 and abs(found["R4"].data["k"]) < 1e-10
-    assert "R3 (1:3) at nu = 0.75" in curve.notes[-1] and "R4 (1:4) at nu = 1.25" in curve.notes[-1]
+    assert all(f"{r} at nu = {v}" in curve.notes[-1] for r, v in [("R3 (1:3)", 0.75), ("R4 (1:4)", 1.25)])
+    assert "R2 (1:2) at nu = 0.25" in curve.notes[-1]
     ranges = [(0.0, 2.0), (0.8, 1.2)]
     short = cycle_bifurcation_curve(model, torus_branch, ns, ["nu", "mu"], ranges, settings=CURVE_STEPS)
     assert not [s for s in short.special if s.type.startswith("R")]
