@@ -22,7 +22,7 @@ import pytest
 
 from flutter_casadi import Model
 from flutter_casadi.continuation import Settings
-from flutter_casadi.periodic import PeriodicProblem, continue_orbits
+from flutter_casadi.periodic import PeriodicProblem, continue_orbits, crossing_family
 from flutter_casadi.periodic.cycle_bifurcations import CycleBifurcationSystem
 from flutter_casadi.periodic.cycle_curves import cycle_bifurcation_curve
 
@@ -77,14 +77,19 @@ def pitchfork_model() -> Model:
     return Model(name="pitchfork", states=["x", "z", "p", "s"], params={"mu": 1.0, "nu": 0.2}, rhs=rhs)
 
 
-def family(model: Model, w: float, hi: float = 0.8, ntst: int = 20):
-    """The cycle ``r = 1`` (``mu = 1``, ``zeta = 0``) continued in ``nu`` up to ``hi``."""
+def primary(model: Model, w: float, ntst: int = 20, hi: float = 0.8):
+    """``(problem, branch)``: the cycle ``r = 1`` (``mu = 1``, ``zeta = 0``) continued in ``nu`` to ``hi``."""
     t = np.linspace(0.0, 2 * np.pi / w, 100)
     y = np.c_[np.cos(w * t), np.sin(w * t), 0 * t, 0 * t]
     problem = PeriodicProblem.from_orbit(model, None, "nu", t, y, ntst=ntst, adaptations=0)
     up = np.eye(problem.layout.size)[problem.parameter_index]
     settings = Settings(ds=0.05, ds_max=0.1, max_steps=40)
-    return continue_orbits(problem, 0.0, hi, settings=settings, direction=up)
+    return problem, continue_orbits(problem, 0.0, hi, settings=settings, direction=up)
+
+
+def family(model: Model, w: float, hi: float = 0.8, ntst: int = 20):
+    """The primary branch of :func:`primary`."""
+    return primary(model, w, ntst, hi)[1]
 
 
 @pytest.fixture(scope="module")
@@ -123,6 +128,37 @@ def test_branch_point_of_cycles_detected_and_located():
     assert bpc.data["located"] and abs(bpc.params["nu"] - A) < 1e-9 and abs(bpc.data["slack"]) < 1e-10
     assert np.min(np.abs(bpc.data["multipliers"][:2] - 1)) < 1e-8  # 1 is double there
     assert not branch.special_of("PD", "NS", "LPC")
+
+
+@pytest.mark.parametrize("ntst", [20, 130])  # G_u's kernel from an SVD (326 unknowns), by inverse iteration
+def test_branch_switching_at_the_branch_point_of_cycles(ntst):
+    """The family crossing the primary cycle at its BPC: zeta = alpha (cos phi, sin phi) with
+    ``alpha^2 = nu - a mu`` (``mu = 1``), so ``max |p| = |alpha|``; the primary's period pi
+    throughout, stable (the cubic saturates the unstable direction: the multiplier
+    ``exp(-2 (nu - a) T)``), one half for each sign of alpha (its correlation with the phase)."""
+    problem, branch = primary(pitchfork_model(), W, ntst)
+    (bpc,) = branch.special_of("BPC")
+    halves = []
+    for sign in (1.0, -1.0):
+        new = crossing_family(problem, branch, bpc)
+        steps = Settings(ds=0.02, ds_max=0.05, max_steps=30)
+        halves.append(continue_orbits(new, 0.0, 0.8, settings=steps, direction=sign * new.start_direction,
+                                      exact_tangent=True))  # fmt: skip
+    for half in halves:
+        nu, p_max, p_min = half.column("nu"), half.column("max_p"), half.column("min_p")
+        assert nu.max() == pytest.approx(0.8) and "bound nu = 0.8" in half.stop_reason
+        assert np.max(np.abs(np.maximum(p_max, -p_min) ** 2 - (nu - A))) < 1e-7
+        assert np.max(np.abs(half.column("period") - np.pi)) < 1e-9
+        end = half.special[-1]
+        assert (
+            end.data["stable"]
+            and abs(np.sort(np.abs(end.data["multipliers"]))[-2] - np.exp(-0.6 * np.pi)) < 1e-6
+        )
+    alpha = [
+        np.mean(profile[:, 0] * profile[:, 2])
+        for profile in (h.points[-1].u[:-2].reshape(-1, 4) for h in halves)
+    ]
+    assert alpha[0] * alpha[1] < 0  # the two halves: alpha > 0 and alpha < 0
 
 
 def test_period_doubling_curve_is_nu_equals_a_mu(flip_branch):

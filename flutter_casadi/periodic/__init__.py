@@ -1,12 +1,14 @@
 """Periodic orbits: orthogonal collocation, mesh adaptation, Floquet multipliers, the continuation problem.
 
 collocation         the mesh, the layout of the unknowns, the collocation residual (CasADi SX)
+assembly            G and G_u evaluated numerically from one compiled interval kernel
 mesh                error estimate and equidistributing mesh adaptation
 floquet             condensation to transfer matrices and their periodic Schur form
 problem             PeriodicProblem: the orbit family as a ContinuationProblem (from a Hopf point or samples)
 cycle_bifurcations  defining systems of LPC, PD, NS and BPC, located by Newton
+cycle_assembly      the LPC, PD and NS systems evaluated numerically from one compiled interval kernel
 cycle_curves        LPC, PD and NS curves in two parameters (strong resonances on NS curves)
-starts              the orbit a simulation settles on; the period-doubled family at PD
+starts              the orbit a simulation settles on; the period-doubled family (PD), the crossing one (BPC)
 families            orbit families from every Hopf point or a simulation; HOM at period blow-up
 homoclinic          FixedPeriodProblem: long-period (homoclinic) orbits at fixed period, two parameters
 """
@@ -18,6 +20,7 @@ from .floquet import floquet_multipliers, product_eigenvalues
 from .homoclinic import FixedPeriodProblem
 from .mesh import adapt_mesh, mesh_error
 from .problem import PeriodicProblem, orbit_samples
+from .starts import crossing_family, period_doubled
 
 __all__ = [
     "CollocationSystem",
@@ -28,9 +31,11 @@ __all__ = [
     "PeriodicProblem",
     "adapt_mesh",
     "continue_orbits",
+    "crossing_family",
     "floquet_multipliers",
     "mesh_error",
     "orbit_samples",
+    "period_doubled",
     "periodic_branches",
     "product_eigenvalues",
     "simulated_family",

@@ -130,6 +130,7 @@ def continue_orbits(
     hom_ratio: float | None = HOM_RATIO,
     direction: np.ndarray | None = None,
     progress: str | None = None,
+    exact_tangent: bool = False,
 ) -> Branch:
     """Follow the family of ``problem.start`` in its parameter within ``[lo, hi]``; HOM at period blow-up.
 
@@ -139,7 +140,8 @@ def continue_orbits(
     long-period orbit stands for the homoclinic one. The HOM point is the first orbit past the
     threshold; it carries period, params, max/min and stability like every periodic special point.
     ``direction`` orients the first tangent (default ``problem.start_direction``, else increasing
-    parameter).
+    parameter); with ``exact_tangent`` it is the first tangent (a start at a branch point of cycles,
+    :func:`~flutter_casadi.periodic.starts.crossing_family`).
     """
     index = problem.parameter_index
     problem.max_period = (
@@ -151,7 +153,7 @@ def continue_orbits(
     bounds = {index: (to_internal(lo, problem.scale), to_internal(hi, problem.scale))}
     branch = continue_branch(
         problem, problem.start, direction, settings, bounds=bounds,
-        progress=progress,
+        exact_tangent=exact_tangent, progress=progress,
     )  # fmt: skip
     if (
         problem.blown_up is None

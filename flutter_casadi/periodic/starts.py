@@ -1,8 +1,10 @@
-"""Starts of orbit families other than the Hopf point: a settled simulation and a period doubling.
+"""Starts of orbit families other than the Hopf point: a settled simulation, a period doubling and a
+branch point of cycles.
 
 :func:`settled_orbit` cuts one period out of a time simulation (for
 :meth:`PeriodicProblem.from_orbit`); :func:`period_doubled` switches to the period-doubled family
-at a located PD point, along the Floquet eigenfunction of the multiplier -1.
+at a located PD point, along the Floquet eigenfunction of the multiplier -1; :func:`crossing_family`
+to the family that crosses a branch at a located BPC, along the second kernel vector of ``G_u``.
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import ConvergenceError
+from ..branch import Branch, SpecialPoint
+from ..branch_switching import branch_point_directions
+from ..errors import ConvergenceError, InputError
 from ..model import Model
 from .collocation import Mesh
 from .cycle_bifurcations import floquet_eigenfunction
@@ -100,4 +104,28 @@ def period_doubled(
     new.start = new.correct(guess, new.weights() * direction, "period-doubled orbit")
     new.reference = new.layout.profile_of(new.start).copy()
     new.start_direction = direction
+    return new
+
+
+def crossing_family(problem: PeriodicProblem, branch: Branch, bpc: SpecialPoint) -> PeriodicProblem:
+    """The family of cycles that crosses ``branch`` (computed with ``problem``) at its located BPC.
+
+    At a branch point of cycles the kernel of ``G_u`` is two-dimensional: the branch's tangent
+    (here the chord through the neighbouring points) and the crossing family's, the kernel vector
+    W-orthogonal to it (:func:`~flutter_casadi.branch_switching.branch_point_directions`). The new
+    problem starts at the BPC orbit on its mesh with that vector as ``start_direction``; continue it
+    with ``continue_orbits(new, lo, hi, exact_tangent=True)`` (the direction *is* the first tangent:
+    ``G_u`` is singular at the start), and with ``-start_direction`` for the other half.
+    """
+    if bpc.type != "BPC" or not bpc.data.get("located") or bpc.u is None:
+        raise InputError("crossing_family needs a located branch point of cycles (BPC) of the branch")
+    point = branch.points[bpc.index]
+    mesh = Mesh(point.info["mesh"], point.info["ncol"])
+    param = problem.parameters[0]
+    params = {**problem.params, param: bpc.params[param]}
+    new = PeriodicProblem(problem.model, param, params, mesh, bpc.u, problem.adapt_every, problem.scale)
+    neighbours = (max(bpc.index - 1, 0), min(bpc.index + 1, branch.n_points - 1))
+    before, after = (branch.points[k] for k in neighbours)
+    chord = new.on_current_mesh(after) - new.on_current_mesh(before)
+    new.start_direction = branch_point_directions(new, bpc.u, chord)
     return new
