@@ -74,6 +74,7 @@ def continuation(
     mesh: tuple[int, int] = (100, 4),
     orbit_starts: Sequence[Mapping[str, Any]] = (),
     orbit_bounds: Mapping[str, float] | None = None,
+    switch_cycles: bool = False,
     **options: Any,
 ) -> list[Branch]:
     """Equilibrium branches in ``param`` over ``[lo, hi]`` from each start (default: the origin).
@@ -82,7 +83,8 @@ def continuation(
     periodic orbits from every Hopf point follow (:func:`require_periodic`), on collocation meshes of
     ``mesh = (NTST, NCOL)`` (adapted as they go), and the families through the orbits simulations from
     ``orbit_starts`` settle on (:func:`~flutter_casadi.periodic.families.simulated_family`), on the
-    scale of ``param`` (``options["scale"]``), each ending where an orbit passes ``orbit_bounds``.
+    scale of ``param`` (``options["scale"]``), each ending where an orbit passes ``orbit_bounds``;
+    with ``switch_cycles`` also the families born at their PD and BPC points.
     ``options`` go to :func:`~flutter_casadi.equilibria.equilibrium_branches` (``mirror``,
     ``scale``, ``state_bound``).
     """
@@ -117,7 +119,7 @@ def continuation(
         found = cycles(
             model, branches, param, lo, hi, params=params, marks=marks, settings=settings, progress=progress,
             ntst=mesh[0], ncol=mesh[1], orbit_starts=orbit_starts, scale=options.get("scale", "linear"),
-            state_bounds=orbit_bounds,
+            state_bounds=orbit_bounds, switch_cycles=switch_cycles,
         )  # fmt: skip
         for k, b in enumerate(found):
             b.id = first_id + len(branches) + k
@@ -315,6 +317,7 @@ def run_analysis(
         mesh=(o["ntst"], o["ncol"]),
         orbit_starts=o["periodic_start"],
         orbit_bounds=o["orbit_bounds"],
+        switch_cycles=o["switch_cycles"],
         mirror=o["mirror"],
         scale=o["scale"],
         state_bound=o["state_bound"],

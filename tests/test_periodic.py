@@ -324,11 +324,11 @@ def test_rossler_period_doubling_and_the_doubled_family():
     Independent checks: the monodromy matrix from scipy's integration of the variational equation
     along the located PD orbit has a multiplier -1 (to 1e-5); the doubled family's period at c = 3
     is the return time of the stable period-2 attractor of a long simulation (every other crossing
-    of the section x = 0), to 1e-6."""
+    of the section x = 0), to 1e-6. The doubled family is the one branch switching at the PD gives."""
     from scipy.integrate import solve_ivp
 
-    from flutter_casadi.periodic.families import continue_orbits
-    from flutter_casadi.periodic.starts import period_doubled, settled_orbit
+    from flutter_casadi.periodic.families import continue_orbits, switched_families
+    from flutter_casadi.periodic.starts import settled_orbit
 
     model = rossler()
     t, y = settled_orbit(model, {"c": 2.5}, [1.0, 1.0, 0.0], 300.0)
@@ -352,8 +352,8 @@ def test_rossler_period_doubling_and_the_doubled_family():
     mu = np.linalg.eigvals(end[3:].reshape(3, 3))
     assert np.min(np.abs(mu + 1)) < 1e-5
 
-    doubled = period_doubled(primary, primary.on_current_mesh(branch.points[pd.index]))
-    family = continue_orbits(doubled, 2.4, 3.2, marks=[3.0], settings=settings)
+    (family,) = switched_families([primary], [branch], 2.4, 3.2, marks=[3.0], settings=settings, limit=1)
+    assert family.parent == (0, branch.special.index(pd))
     (uz,) = [s for s in family.special if s.type == "UZ"]
     assert uz.data["stable"] and uz.data["period"] == pytest.approx(2 * pd.data["period"], rel=0.01)
     run = simulate(

@@ -152,6 +152,8 @@ def cmd_continue(args: argparse.Namespace) -> int:
         if not args.periodic or not bound > 0:
             raise InputError(f"--orbit-bound {text!r}: needs --periodic and a positive bound")
         orbit_bounds[name] = bound
+    if args.switch_cycles and not args.periodic:
+        raise InputError("--switch-cycles needs --periodic")
     branches = continuation(
         model,
         args.param,
@@ -164,6 +166,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
         progress=show_progress(),
         mesh=(args.ntst, args.ncol),
         orbit_bounds=orbit_bounds or None,
+        switch_cycles=args.switch_cycles,
         state_bound=args.state_bound,
         scale=args.scale,
     )

@@ -96,6 +96,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="NAME=B",
         help="periodic: a family ends where max |NAME| over an orbit passes B (repeatable)",
     )
+    p.add_argument(
+        "--switch-cycles",
+        action="store_true",
+        help="periodic: also the families born at PD (period-doubled) and BPC (crossing) points",
+    )
     p.add_argument("--show", metavar="NAMES", help="comma-separated states to print (default: first four)")
     p.add_argument(
         "-o", "--output", metavar="DIR", help="write summary.json, branch NPZ and a diagram into DIR"

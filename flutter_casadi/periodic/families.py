@@ -24,7 +24,7 @@ from ..problem import Event
 from ..scales import to_internal
 from .collocation import Mesh
 from .problem import PeriodicProblem
-from .starts import settled_orbit
+from .starts import crossing_family, period_doubled, settled_orbit
 
 HOM_RATIO = 10.0  # a family whose period exceeds this many times its first orbit's ends at HOM
 MARK_ADAPTATIONS = 8  # at most, mesh adaptations (each corrected) of an orbit at a mark
@@ -47,6 +47,8 @@ def periodic_branches(
     orbit_starts: Sequence[Mapping] = (),
     scale: str = "linear",
     state_bounds: Mapping[str, float] | None = None,
+    switch_cycles: bool = False,
+    max_families: int = 12,
 ) -> list[Branch]:
     """The periodic orbit families born at every located Hopf point of the equilibrium ``branches``.
 
@@ -63,6 +65,7 @@ def periodic_branches(
     ``state_bounds[NAME]``.
     """
     found: list[Branch] = []
+    problems: list[PeriodicProblem] = []
     for eq in branches:
         if eq.kind != "equilibrium":
             continue
@@ -88,6 +91,10 @@ def periodic_branches(
             branch.parent = (eq.id, k)
             _end_on_equilibrium(problem, branch)
             found.append(branch)
+            problems.append(problem)
+    if switch_cycles:
+        first = max((b.id for b in branches), default=-1) + 1
+        found += switched_families(problems, found, lo, hi, marks, settings, first, max_families - len(found))
     for start in orbit_starts:
         found.append(
             simulated_family(
@@ -95,6 +102,58 @@ def periodic_branches(
             )
         )
     return found
+
+
+def switched_families(
+    problems: Sequence[PeriodicProblem],
+    families: Sequence[Branch],
+    lo: float,
+    hi: float,
+    marks: Sequence[float] = (),
+    settings: Settings | None = None,
+    first_id: int = 0,
+    limit: int = 12,
+) -> list[Branch]:
+    """The families born at the located PD and BPC points of ``families`` (each computed with the
+    matching one of ``problems``), and at theirs in turn, up to ``limit`` families.
+
+    At a PD the period-doubled family (:func:`~flutter_casadi.periodic.starts.period_doubled`; its
+    two directions are the same family half a period apart); at a BPC the crossing family, both
+    halves joined into one branch (:func:`~flutter_casadi.periodic.starts.crossing_family`).
+    ``branch.parent`` is ``(id, index of the special point)``, the ids of ``families`` being
+    ``first_id``, ``first_id + 1``, ... in order (the new ones follow them).
+    """
+    ids = {id(b): first_id + k for k, b in enumerate(families)}
+    queue = [(b, p, s) for b, p in zip(families, problems, strict=True) for s in b.special_of("PD", "BPC")]
+    found: list[Branch] = []
+    while queue and len(found) < limit:
+        parent, problem, sp = queue.pop(0)
+        if not sp.data.get("located"):
+            continue
+        try:
+            child, new = _switched(problem, parent, sp, lo, hi, marks, settings)
+        except ConvergenceError as exc:
+            parent.notes.append(f"no family from the {sp.type} at {problem.parameters[0]} = "
+                                f"{sp.params[problem.parameters[0]]:.10g}: {exc}")  # fmt: skip
+            continue
+        child.parent = (ids[id(parent)], parent.special.index(sp))
+        ids[id(child)] = first_id + len(families) + len(found)
+        found.append(child)
+        queue += [(child, new, s) for s in child.special_of("PD", "BPC")]
+    return found
+
+
+def _switched(problem, parent, sp, lo, hi, marks, settings) -> tuple[Branch, PeriodicProblem]:
+    """The family from one PD or BPC point ``sp`` of ``parent`` (computed with ``problem``)."""
+    if sp.type == "PD":
+        doubled = period_doubled(problem, problem.on_current_mesh(parent.points[sp.index]))
+        return continue_orbits(doubled, lo, hi, marks, settings), doubled
+    halves = []
+    for sign in (1.0, -1.0):
+        new = crossing_family(problem, parent, sp)
+        halves.append(continue_orbits(new, lo, hi, marks, settings, None, sign * new.start_direction,
+                                      exact_tangent=True))  # fmt: skip
+    return join_opposite(*halves), new
 
 
 def _first_orbit(
