@@ -6,8 +6,10 @@ Each step (Keller's method, as AUTO-07p takes it):
 2. predictor ``u_pred = u + ds t``;
 3. corrector solves ``G(u) = 0``, ``(W t)^T (u - u_pred) = 0`` by Newton (exact sparse Jacobian);
    if Newton fails, by IPOPT as ``min |u - u_pred|_W^2  s.t.  G(u) = 0`` (the closest solution);
-4. step control: ``ds`` grows after quick convergence, halves after a failure or a turn of the
-   tangent above ``max_turn``; below ``ds_min`` the branch stops, saying where and why;
+4. step control: ``ds`` grows after quick convergence, halves after a failure, a turn of the
+   tangent above ``max_turn`` or a correction farther than ``max_correction`` steps from the
+   predictor (Newton has jumped to another part of the solution set); below ``ds_min`` the branch
+   stops, saying where and why;
 5. test functions (the problem's, plus ``BP``-style determinant signs the engine supplies) are
    compared between accepted points; each sign change is located by the problem's defining
    system, and the located point is inserted into the branch as a special point.
@@ -50,6 +52,7 @@ class Settings:
     fast_iterations: int = 3  # converged in at most this many: grow the step
     growth: float = 1.5
     max_turn: float = 0.35  # radians between consecutive tangents
+    max_correction: float = 10.0  # steps: a corrector landing farther from the predictor has jumped
     corrector: str = "auto"  # "newton", "ipopt", or "auto" (Newton; IPOPT after repeated failures)
     ipopt_after: int = 3  # "auto": Newton failures in a row (each halving the step) before IPOPT
     event_floor: float = 1e-9  # sign changes of tests smaller than this at both ends are noise
@@ -261,6 +264,9 @@ def _correct(
                 residual=system.residual,
                 lu_options=problem.lu_options,
             )
+            moved = _wnorm(result.x - u_pred, w)
+            if moved > settings.max_correction * abs(ds):
+                raise ConvergenceError(f"corrector jumped {moved / abs(ds):.3g} steps from the predictor")
             return result.x, result.iterations
         except ConvergenceError:
             if not auto or failures + 1 < settings.ipopt_after:

@@ -2,6 +2,7 @@
 
 import casadi as ca
 import numpy as np
+import pytest
 import scipy.sparse as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -116,3 +117,23 @@ def test_determinant_sign_from_the_sparse_lu_equals_numpys(n, seed):
     expected = np.linalg.slogdet(A.toarray())[0]
     _, sign = factorize(A, with_sign=True)
     assert determinant_sign(A) == expected == sign
+
+
+def test_a_corrector_that_jumps_far_from_the_predictor_is_rejected():
+    """``x' = x^3 - x - mu`` from the fold at ``x = 1/sqrt(3)``, predicted along ``mu``: Newton in ``x``
+    starts where ``G_x = 0`` and lands on the far root (``x`` about -1.15), 170 steps away; the
+    corrector rejects it (the step is then halved), unless ``max_correction`` allows it."""
+    from flutter_casadi.continuation import _correct, _State
+    from flutter_casadi.errors import ConvergenceError
+
+    model = Model("cubic", ["x"], {"mu": 0.0}, lambda y, p: [y[0] ** 3 - y[0] - p["mu"]])
+    problem = EquilibriumProblem(model, "mu", {})
+    x0 = 1 / np.sqrt(3) - 1e-3
+    state = _State(u=np.array([x0, x0**3 - x0]), t=np.array([0.0, 1.0]), s=0.0)
+    w = np.ones(2)
+    with pytest.raises(ConvergenceError, match="jumped"):
+        _correct(problem, state, 0.01, w, Settings(corrector="newton", newton_max_iter=12))
+    far, _ = _correct(
+        problem, state, 0.01, w, Settings(corrector="newton", newton_max_iter=12, max_correction=np.inf)
+    )
+    assert far[0] < -1.0 and abs(far[0] ** 3 - far[0] - far[1]) < 1e-10

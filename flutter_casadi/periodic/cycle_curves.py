@@ -39,6 +39,7 @@ from .mesh import adapt_mesh, mesh_error
 
 CURVE_KINDS = ("LPC", "PD", "NS")
 RESONANCES = {"R1": "1:1", "R2": "1:2", "R3": "1:3", "R4": "1:4"}
+REMESH_SHIFT = 1e-2  # the most the correction onto an adapted mesh may move T or q (relative)
 
 
 class CycleBifurcationCurve(ContinuationProblem):
@@ -167,14 +168,20 @@ class CycleBifurcationCurve(ContinuationProblem):
 
     def _adapt(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``u`` and ``tangent`` on the equidistributed mesh, ``u`` corrected there on the plane normal
-        to the tangent; the old mesh kept if that correction fails."""
+        to the tangent; the old mesh kept if that correction fails or moves the parameters or the
+        period by more than :data:`REMESH_SHIFT` (relative): a discretisation shifts the curve by
+        far less, so Newton has left for another solution."""
         kept = (self.mesh, self.reference, self.aux_reference)
         old = self.mesh
         self.mesh, _ = adapt_mesh(old, self.layout.profile_of(u))
         new, t = self._onto_mesh(u, old), self._onto_mesh(tangent, old)
         self._references(new)
         try:
-            return self._correct(new, self.weights() * t, f"{self.kind} on the adapted mesh"), t
+            corrected = self._correct(new, self.weights() * t, f"{self.kind} on the adapted mesh")
+            scalars = slice(self.layout.period, self.defining.aux.start)  # T, q1, q2
+            if np.any(np.abs(corrected[scalars] - u[scalars]) > REMESH_SHIFT * (1 + np.abs(u[scalars]))):
+                raise ConvergenceError("the correction on the adapted mesh left the curve")
+            return corrected, t
         except ConvergenceError:
             self.mesh, self.reference, self.aux_reference = kept
             return u, tangent
