@@ -70,6 +70,11 @@ def newton(
     Raises :class:`ConvergenceError` (saying ``what`` failed and why) when the Jacobian is
     singular, the iterate is not finite, or ``max_iter`` iterations do not converge.
     """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a diverging iterate: raised below
+        return _iterate(F_and_J, x0, residual_tol, step_tol, max_iter, what, residual, lu_options)
+
+
+def _iterate(F_and_J, x0, residual_tol, step_tol, max_iter, what, residual, lu_options) -> NewtonResult:
     x = np.array(x0, dtype=float)
     res = step = np.inf
     converging = False
