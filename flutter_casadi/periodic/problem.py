@@ -327,11 +327,11 @@ class PeriodicProblem(ContinuationProblem):
         where the test's secant between the two points (both put on the current mesh) vanishes
         (half way for LPC and BPC); if it fails from there, from the zero of the test on the branch
         found by the engine's secant search, then from its zero between the point before and the
-        one before that, then from the points after and before themselves (on the nearly nonsmooth
-        freeplay models the systems' second derivatives are large and Newton's reach short, at a
-        fold sharp for the step the tangents oriented along the chord put the sign change one step
-        earlier than the engine's, and on a coarse mesh a fold at a corner of the family can be
-        several close folds, the chord's start between them). NS is
+        one before that, and for LPC then from the points after and before themselves (on the nearly
+        nonsmooth freeplay models the systems' second derivatives are large and Newton's reach
+        short, at a fold sharp for the step the tangents oriented along the chord put the sign
+        change one step earlier than the engine's, and on a coarse mesh a fold at a corner of the
+        family can be several close folds, the chord's start between them). NS is
         rejected without a complex pair near the unit circle (a real pair with ``mu_i mu_j = 1`` is
         a neutral saddle), and where its system converges to ``theta = 0`` or ``pi`` (the
         eigenfunction of the trivial multiplier solves it with ``theta = 0`` on every orbit), or
@@ -356,7 +356,9 @@ class PeriodicProblem(ContinuationProblem):
             fraction = a / (a - b)
         where = f"{name} detected at {self.parameters[0]} = {self.natural(ua):.10g}"
         failures = []
-        for how in ("chord", "secant search", "secant search a step earlier", "point after", "point before"):
+        starts = ["chord", "secant search", "secant search a step earlier"]
+        starts += ["point after", "point before"] if name == "LPC" else []
+        for how in starts:
             x0 = self._location_start(name, how, ua, ub, fraction)
             if x0 is None:
                 failures.append(f"no start from the {how}")
