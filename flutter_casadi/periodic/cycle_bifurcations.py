@@ -49,6 +49,9 @@ from .floquet import floquet_multipliers
 KINDS = ("LPC", "PD", "NS", "BPC")
 NEWTON_TOL = 1e-10
 LOCATE_ITERATIONS = 12  # from a detection Newton converges in 5 to 7; more is a start that fails
+# The BPC system holds G_x^T psi beside G: minimum degree on A^T + A fills it badly (gimballed, NTST 80:
+# 19.6 s an LU against COLAMD's 1.7 s); the LPC/PD/NS systems keep the default (0.10 s against 0.39 s)
+LU_OPTIONS = {"BPC": {"permc_spec": "COLAMD"}}
 
 
 class CycleBifurcationSystem:
@@ -229,7 +232,7 @@ class CycleBifurcationSystem:
         M = sp.vstack([J, row[None, :]], format="csc").T.tocsc()
         z = rng.standard_normal(lay.size)
         for _ in range(4):
-            z = solve_sparse(M, z)
+            z = solve_sparse(M, z, **LU_OPTIONS["BPC"])
             z /= np.linalg.norm(z)
         psi = z[:-1] / np.linalg.norm(z[:-1])
         return np.append(psi, 0.0)
@@ -255,6 +258,7 @@ class CycleBifurcationSystem:
             NEWTON_TOL,
             LOCATE_ITERATIONS,
             what,
+            lu_options=LU_OPTIONS.get(self.kind),
         ).x
 
 
