@@ -264,7 +264,19 @@ class OrbitLayout:
         return ca.reshape(column, self.n_states, self.n_nodes)
 
 
-class CollocationSystem:
+class LazySymbolic:
+    """``residual`` and ``jacobian``: the SX pair a subclass's ``_build()`` returns, built on first use
+    (seconds for a large system: numeric work goes through compiled kernels instead)."""
+
+    @cached_property
+    def _symbolic(self) -> tuple[ca.Function, ca.Function]:
+        return self._build()
+
+    residual = property(lambda self: self._symbolic[0])
+    jacobian = property(lambda self: self._symbolic[1])
+
+
+class CollocationSystem(LazySymbolic):
     """The collocation equations of ``model`` with ``param`` free, for a fixed ``NTST`` and ``NCOL``.
 
     Attributes:
@@ -286,17 +298,8 @@ class CollocationSystem:
         self.layout = OrbitLayout(model.n_states, ntst, ncol, len(model.params))
         self._interval = self._interval_function()
 
-    @cached_property
-    def _symbolic(self) -> tuple[ca.Function, ca.Function]:
+    def _build(self) -> tuple[ca.Function, ca.Function]:
         return self._residual_function()
-
-    @property
-    def residual(self) -> ca.Function:
-        return self._symbolic[0]
-
-    @property
-    def jacobian(self) -> ca.Function:
-        return self._symbolic[1]
 
     @cached_property
     def numeric(self):

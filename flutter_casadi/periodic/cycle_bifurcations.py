@@ -42,7 +42,7 @@ from ..evaluation import Evaluator
 from ..model import Model
 from ..newton import newton, solve_sparse, unit
 from ..scales import natural_expression
-from .collocation import CollocationSystem, Mesh
+from .collocation import CollocationSystem, LazySymbolic, Mesh
 from .cycle_assembly import ASSEMBLED, CycleBifurcationAssembly
 from .floquet import floquet_multipliers
 
@@ -54,7 +54,7 @@ LOCATE_ITERATIONS = 12  # from a detection Newton converges in 5 to 7; more is a
 LU_OPTIONS = {"BPC": {"permc_spec": "COLAMD"}}
 
 
-class CycleBifurcationSystem:
+class CycleBifurcationSystem(LazySymbolic):
     """The defining system of ``kind`` for ``model`` with ``free`` parameters (on ``scales``) on an
     ``ntst`` x ``ncol`` collocation mesh; the other parameters come from the data.
 
@@ -94,19 +94,6 @@ class CycleBifurcationSystem:
         self.reference_size = {"LPC": lay.period + 1, "PD": lay.period, "NS": 2 * lay.period, "BPC": 0}[kind]
         self.n_unknowns = self.aux.stop
         self.n_equations = self.n_unknowns - (self.n_free - 1)  # square with one free parameter
-
-    @cached_property
-    def _symbolic(self) -> tuple[ca.Function, ca.Function]:
-        return self._build()
-
-    @property
-    def residual(self) -> ca.Function:
-        """``(u, data) -> H`` (SX), for symbolic use; built on first use (seconds at ``N = 300``)."""
-        return self._symbolic[0]
-
-    @property
-    def jacobian(self) -> ca.Function:
-        return self._symbolic[1]
 
     @cached_property
     def numeric(self) -> CycleBifurcationAssembly | None:
