@@ -206,8 +206,7 @@ def continue_orbits(
     problem.max_period = (
         None if hom_ratio is None else hom_ratio * float(problem.start[problem.layout.period])
     )
-    problem.blown_up = problem.collapsed = None
-    problem._ranges = []
+    problem.begin_family()
     direction = problem.start_direction if direction is None else direction
     bounds = {index: (to_internal(lo, problem.scale), to_internal(hi, problem.scale))}
     branch = continue_branch(

@@ -215,6 +215,15 @@ class PeriodicProblem(ContinuationProblem):
                 return f"the orbit left the bound |{name}| <= {bound:g}"
         return None
 
+    def ranges(self, u: np.ndarray) -> np.ndarray:
+        """``max - min`` of each state over the orbit ``u`` (at its nodes)."""
+        return np.ptp(self.layout.profile_of(u), axis=0)
+
+    def begin_family(self) -> None:
+        """Forget the ends of a family traced before (its HOM orbit, its collapse, its amplitudes)."""
+        self.blown_up = self.collapsed = None
+        self._ranges = []
+
     def has_collapsed(self, u: np.ndarray) -> bool:
         """Whether the family shrank back onto an equilibrium at orbit ``u`` or just before it.
 
@@ -231,7 +240,7 @@ class PeriodicProblem(ContinuationProblem):
         """
         if not self._ranges:
             return False
-        r = np.array([*self._ranges, np.ptp(self.layout.profile_of(u), axis=0)])
+        r = np.array([*self._ranges, self.ranges(u)])
         amplitude = np.max(r / np.maximum(r.max(axis=0), 1e-300), axis=1)
         if not np.any(amplitude > 10 * amplitude[0]):
             return False
@@ -248,7 +257,7 @@ class PeriodicProblem(ContinuationProblem):
     def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Update the phase reference (and every ``adapt_every`` steps the mesh)."""
         self.steps += 1
-        self._ranges.append(np.ptp(self.layout.profile_of(u), axis=0))
+        self._ranges.append(self.ranges(u))
         if self.adapt_every and self.steps % self.adapt_every == 0:
             u, tangent = self.remesh(u, tangent)
         else:
@@ -364,7 +373,7 @@ class PeriodicProblem(ContinuationProblem):
                 failures.append(f"no start from the {how}")
                 continue
             event, why = self._solve_defining_system(name, x0, step)
-            if event is not None and _size(self, event.u) < SHRUNK * min(_size(self, ua), _size(self, ub)):
+            if event is not None and self._shrunk(event.u, ua, ub):
                 event, why = None, "its orbit shrank onto the equilibrium (the Hopf point the family passes)"
             if event is not None:
                 event.data["started_from"] = how
@@ -372,6 +381,10 @@ class PeriodicProblem(ContinuationProblem):
             failures.append(f"from the {how}: {why}")
         self.dropped.append(f"{where} dropped: " + "; ".join(failures))
         return None
+
+    def _shrunk(self, u: np.ndarray, *others: np.ndarray) -> bool:
+        """Whether orbit ``u`` is under :data:`SHRUNK` times the size of each of ``others``."""
+        return bool(self.ranges(u).max() < SHRUNK * min(self.ranges(x).max() for x in others))
 
     def _location_start(self, name: str, how: str, ua: np.ndarray, ub: np.ndarray, fraction: float):
         """The orbit Newton on the defining system starts from (``None`` if there is none)."""
@@ -525,11 +538,6 @@ class PeriodicProblem(ContinuationProblem):
         problem.reference = problem.layout.profile_of(u).copy()
         problem.start = u
         return problem
-
-
-def _size(problem: PeriodicProblem, u: np.ndarray) -> float:
-    """The largest range ``max - min`` of a state over the orbit ``u`` (at its nodes)."""
-    return float(np.ptp(problem.layout.profile_of(u), axis=0).max())
 
 
 def _on_scale(model: Model, param: str, scale: str) -> Model:
