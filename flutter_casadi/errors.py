@@ -17,6 +17,11 @@ class ConvergenceError(FlutterError):
     """A solver did not converge (a start guess, a corrector, a defining system)."""
 
 
+class SingularSolutionError(ConvergenceError):
+    """Newton reached a residual at rounding level whose step does not converge: the system is
+    numerically singular at its solution (a defining system at a degenerate point)."""
+
+
 def one_line(exc: BaseException, typed: bool = False) -> str:
     """An exception's message on one line (its type's name if it has none); with ``typed``, one not
     of this project is prefixed by its type's name (a fault, not the user's input)."""

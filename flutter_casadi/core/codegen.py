@@ -45,6 +45,12 @@ _loaded: dict[Path, ca.Function] = {}
 _count = {"compilations": 0}
 
 
+def enabled() -> bool:
+    """Whether generated C is allowed (``FLUTTER_CASADI_CODEGEN`` is not ``"0"``): part of the key of
+    any cache of compiled kernels, so that switching it takes effect."""
+    return os.environ.get(DISABLE_ENV) != "0"
+
+
 # --- compiler and cache -------------------------------------------------------------------
 def cache_dir() -> Path:
     """``$FLUTTER_CASADI_CACHE``, else ``$XDG_CACHE_HOME/flutter-casadi``, else ``~/.cache/...``."""
@@ -143,7 +149,7 @@ def compiled(function: ca.Function, name: str | None = None, order: int = 1) -> 
     fails, or the source exceeds :data:`SOURCE_LIMIT` characters; and without a warning when the
     environment sets ``FLUTTER_CASADI_CODEGEN=0``.
     """
-    if os.environ.get(DISABLE_ENV) == "0":
+    if not enabled():
         return function
     cc = compiler()
     if cc is None:
@@ -175,7 +181,7 @@ def compiled_library(source: str, name: str, level: str = "-O3") -> Path | None:
     """The shared library of hand-written C ``source`` (C symbols as the source declares them), built
     and cached as generated code is, for ``ctypes``; ``None`` when ``FLUTTER_CASADI_CODEGEN=0``, without
     a C compiler, or when compilation fails (one warning per process): callers keep a Python path."""
-    if os.environ.get(DISABLE_ENV) == "0":
+    if not enabled():
         return None
     cc = compiler()
     if cc is None:
@@ -224,7 +230,7 @@ class MappedKernel:
         self.compiled = self._library is not None
 
     def _compile(self):
-        if os.environ.get(DISABLE_ENV) == "0" or not self.function.is_a("SXFunction"):
+        if not enabled() or not self.function.is_a("SXFunction"):
             return None
         cc = compiler()
         if cc is None:

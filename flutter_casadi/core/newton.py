@@ -18,9 +18,11 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, SingularSolutionError
 from .evaluation import Evaluator
 from .sparse import DENSE_LIMIT, factorize, to_csc
+
+SINGULAR_ITERATIONS = 2  # iterations at a converged residual whose step does not shrink: singular
 
 
 def jacobian_function(F: ca.Function) -> ca.Function:
@@ -56,7 +58,11 @@ def newton(
     after a converged step, the last Jacobian measures the residual's terms (they differ by the step).
     ``lu_options`` go to SuperLU (:func:`factorize`).
     Raises :class:`ConvergenceError` (saying ``what`` failed and why) when the Jacobian is
-    singular, the iterate is not finite, or ``max_iter`` iterations do not converge.
+    singular, the iterate is not finite, or ``max_iter`` iterations do not converge; its subclass
+    :class:`SingularSolutionError` early, when the residual has converged for more than
+    :data:`SINGULAR_ITERATIONS` iterations while the step has not shrunk (by half from one to the
+    next: the Jacobian is numerically singular at the solution, the steps are rounding amplified,
+    and no further iteration converges).
     """
     if isinstance(F_and_J, ca.Function):  # numpy in and out, no DM conversions (dense when small)
         F_and_J = Evaluator(F_and_J, dense=F_and_J.size1_in(0) <= DENSE_LIMIT)
@@ -74,6 +80,8 @@ def _iterate(F_and_J, x0, residual_tol, step_tol, max_iter, what, residual, lu_o
     res = step = np.inf
     converging = False
     J = None
+    at_rounding = 0  # consecutive iterations with the residual converged and the step not shrinking
+    previous_step = np.inf
     for it in range(1, max_iter + 1):
         if converging and residual is not None:
             f = np.asarray(residual(x)).ravel()
@@ -84,8 +92,20 @@ def _iterate(F_and_J, x0, residual_tol, step_tol, max_iter, what, residual, lu_o
         res = float(np.max(np.abs(f))) if f.size else 0.0
         if not np.isfinite(res):
             raise ConvergenceError(f"{what}: residual is not finite")
-        if converging and res <= residual_tol * (1 + float(np.max(abs(J) @ np.abs(x), initial=0.0))):
+        stalled = step > 0.5 * previous_step
+        small = (
+            (converging or stalled)
+            and J is not None
+            and res <= residual_tol * (1 + float(np.max(abs(J) @ np.abs(x), initial=0.0)))
+        )
+        if converging and small:
             return NewtonResult(x, it - 1, res, step)
+        at_rounding = at_rounding + 1 if small and stalled else 0
+        if at_rounding > SINGULAR_ITERATIONS:
+            raise SingularSolutionError(
+                f"{what}: singular at its solution (residual {res:.2e}, the step {step:.2e} not "
+                f"shrinking for {at_rounding} iterations)"
+            )
         if converging and residual is not None:  # not converged after all: a fresh Jacobian
             f, J = F_and_J(x)
             f = np.asarray(f).ravel()
@@ -95,7 +115,7 @@ def _iterate(F_and_J, x0, residual_tol, step_tol, max_iter, what, residual, lu_o
         except (RuntimeError, ValueError) as exc:
             raise ConvergenceError(f"{what}: singular Jacobian ({exc})") from None
         x = x + dx
-        step = float(np.max(np.abs(dx))) if dx.size else 0.0
+        previous_step, step = step, float(np.max(np.abs(dx))) if dx.size else 0.0
         if not np.isfinite(step):
             raise ConvergenceError(f"{what}: step is not finite")
         converging = step <= step_tol * (1 + np.max(np.abs(x)))

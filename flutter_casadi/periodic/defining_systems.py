@@ -237,8 +237,29 @@ class CycleBifurcationSystem(LazySymbolic):
         return np.append(psi, 0.0)
 
     # --- location ----------------------------------------------------------------------------------
-    def locate(self, x: np.ndarray, mesh: Mesh, params: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """Newton on the square system (``m = 1``) from the orbit ``x = [y, T, lambda]``.
+    def aux_on_mesh(self, aux: np.ndarray, old: Mesh, new: Mesh) -> np.ndarray:
+        """The eigenfunction part ``aux`` of a solution on mesh ``old`` interpolated onto ``new`` (the
+        collocation polynomials of its profiles evaluated at ``new``'s nodes, the end node kept: the
+        eigenfunctions of PD and NS are not periodic; the scalars kept): the guess for the system of
+        ``new``'s size (LPC, PD, NS)."""
+        n, size = self.layout.n_states, old.n_nodes * self.layout.n_states
+        blocks = [
+            aux[k * size : (k + 1) * size].reshape(old.n_nodes, n)
+            for k in range(2 if self.kind == "NS" else 1)
+        ]
+        moved = [np.vstack([old.evaluate(b, new.nodes[:-1]), b[-1]]).ravel() for b in blocks]
+        return np.concatenate([*moved, aux[len(blocks) * size :]])
+
+    def locate(
+        self,
+        x: np.ndarray,
+        mesh: Mesh,
+        params: np.ndarray,
+        reference: np.ndarray,
+        aux: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Newton on the square system (``m = 1``) from the orbit ``x = [y, T, lambda]`` and the
+        eigenfunction guess ``aux`` (by default :meth:`initial_aux`).
 
         ``params`` is the full parameter vector and ``reference`` the phase reference profile.
         Returns ``[y, T, lambda, aux]``; :class:`ConvergenceError` when Newton does not converge.
@@ -248,7 +269,7 @@ class CycleBifurcationSystem(LazySymbolic):
         orbit_data = self.layout.pack_data(mesh, params, reference)
         try:
             with np.errstate(over="ignore", invalid="ignore"):
-                aux = self.initial_aux(x, orbit_data)
+                aux = self.initial_aux(x, orbit_data) if aux is None else aux
         except (RuntimeError, ValueError) as exc:  # a singular matrix of the inverse iteration
             raise ConvergenceError(f"no eigenfunction guess for the {self.kind} system ({exc})") from None
         data = np.concatenate([orbit_data, self.references(aux)])

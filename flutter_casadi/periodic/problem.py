@@ -40,7 +40,7 @@ from ..core.newton import newton
 from ..core.problem import ContinuationProblem, Event
 from ..core.scales import check_scale, natural_expression, to_internal, to_natural
 from ..core.sparse import determinant_sign, log_determinant, solve_sparse, unit
-from ..errors import ConvergenceError, InputError
+from ..errors import ConvergenceError, InputError, SingularSolutionError
 from ..model.ode import Model
 from .collocation.floquet import floquet_multipliers, trivial_index
 from .collocation.mesh import Mesh, adapt_mesh, defect_errors, required_intervals
@@ -128,6 +128,7 @@ class PeriodicProblem(ContinuationProblem):
         self.vertical_bpc: np.ndarray | None = None  # a vertical family's branch point of cycles
         self.dropped: list[str] = []  # detections whose defining system did not converge
         self._located: list[tuple[str, float, float]] = []  # (type, parameter, period) located so far
+        self._folds: list[float] = []  # the parameter (natural) at each LPC detected so far
         self._recent: list[tuple[Mesh, np.ndarray]] = []  # the last three accepted orbits, on their meshes
 
     def _finish(self) -> None:
@@ -341,14 +342,20 @@ class PeriodicProblem(ContinuationProblem):
         return None
 
     def _on_homoclinic_tail(self, u: np.ndarray) -> bool:
-        """Whether orbit ``u`` is past the HOM threshold with its parameter converged to within
-        ``TAIL_TOL`` over the last doubling of the period: the family's vertical tail toward a
-        homoclinic orbit, where detections are the rounding of the converged parameter (and are
-        dropped once the family ends at HOM) and their systems nearly singular."""
-        if self.homoclinic_after is None or u[self.layout.period] <= self.homoclinic_after:
+        """Whether orbit ``u``, on a family tested for HOM past half its HOM threshold, is on the
+        family's tail toward a homoclinic orbit: its parameter converged to within ``TAIL_TOL`` over
+        the last doubling of the period, or the family's last two folds (LPC detections) that close:
+        on a Shil'nikov approach the parameter oscillates about its limit with shrinking amplitude,
+        so that two consecutive folds bracket it and all that follows. Detections there are within
+        ``TAIL_TOL`` of the family's end, where they are dropped once it ends at HOM, and their
+        systems nearly singular."""
+        if self.homoclinic_after is None or u[self.layout.period] <= 0.5 * self.homoclinic_after:
             return False
+        near = TAIL_TOL * (1 + abs(self.natural(u)))
+        if len(self._folds) >= 2 and abs(self._folds[-1] - self._folds[-2]) <= near:
+            return True
         drift = self._parameter_drift(u)
-        return drift is not None and drift <= TAIL_TOL * (1 + abs(self.natural(u)))
+        return drift is not None and drift <= near
 
     def _parameter_drift(self, u: np.ndarray) -> float | None:
         """``|lambda(u) - lambda_k|`` (natural units) for the last accepted orbit ``k`` of at most half
@@ -381,7 +388,7 @@ class PeriodicProblem(ContinuationProblem):
         self.mesh, self.steps, self._recent = self.start_mesh, 0, []
         self.reference = self.layout.profile_of(self.start).copy()
         self.blown_up = self.collapsed = self.vertical_bpc = None
-        self._ranges, self._lambdas, self._periods, self._located = [], [], [], []
+        self._ranges, self._lambdas, self._periods, self._located, self._folds = [], [], [], [], []
         self.homoclinic_error = None
         self.period_scale = float(self.start[self.layout.period])
 
@@ -509,22 +516,26 @@ class PeriodicProblem(ContinuationProblem):
             self.mesh, self.layout.profile_of(x), _on_ladder(2 * self.mesh.ntst), errors, self.mesh_tol
         )
 
-    def _refined_location(self, name: str, x: np.ndarray) -> tuple[Mesh, np.ndarray, float] | None:
-        """The special point ``name`` located at ``x`` again on the mesh adapted to ``x`` with twice
-        the intervals: ``(mesh, orbit, |change of the parameter|)``, the change an estimate of the error
-        of the location on the branch's mesh (and a bound on the refined one's); None without
-        ``mesh_tol`` or where the refined system does not converge."""
+    def _refined_location(self, name: str, z: np.ndarray) -> tuple[Mesh, np.ndarray, float] | None:
+        """The special point ``name`` located at ``z`` (its defining system's solution) again on the
+        mesh adapted to its orbit with twice the intervals, from ``z`` interpolated there:
+        ``(mesh, orbit, |change of the parameter|)``, the change an estimate of the error of the
+        location on the branch's mesh (and a bound on the refined one's); None without ``mesh_tol``
+        or where the refined system does not converge."""
+        x, old = z[: self.layout.size], self.mesh
         refined = self._refined_mesh(x)
         if refined is None:
             return None
         mesh, profile = refined
         tail = x[self.layout.period :]
+        system = self.defining_system(name)
+        aux = system.aux_on_mesh(z[system.aux], old, mesh)
         with self.on_mesh(mesh):
             guess = self.layout.pack(profile, *tail)
             self.reference = profile.copy()
             try:
                 z = self.defining_system(name).locate(
-                    guess, mesh, self.model.parameter_vector(self.params), self.reference
+                    guess, mesh, self.model.parameter_vector(self.params), self.reference, aux
                 )
             except ConvergenceError:
                 return None
@@ -577,6 +588,8 @@ class PeriodicProblem(ContinuationProblem):
             where = f"{self.parameters[0]} = {self.natural(self.on_current(after)):.10g}"
             self.dropped.append(f"{name} detected at {where} on the homoclinic tail not located")
             return None
+        if name == "LPC":
+            self._folds.append(self.natural(self.on_current(after)))
         if name == "BPC" and not self._crossing_confirmed(before, after):
             where = f"{self.parameters[0]} = {self.natural(self.on_current(after)):.10g}"
             self.dropped.append(
@@ -606,7 +619,10 @@ class PeriodicProblem(ContinuationProblem):
             if x0 is None:
                 failures.append(f"no start from the {how}")
                 continue
-            event, why = self._solve_defining_system(name, x0, step)
+            event, why, singular = self._solve_defining_system(name, x0, step)
+            if singular:  # every start reaches the same degenerate solution set
+                failures.append(f"from the {how}: {why}")
+                break
             if event is not None and self._shrunk(event.u, ua, ub):
                 event, why = None, "its orbit shrank onto the equilibrium (the Hopf point the family passes)"
             if event is not None:
@@ -660,33 +676,40 @@ class PeriodicProblem(ContinuationProblem):
             float(t[self.parameter_index]) if name == "LPC" else self.test_functions(self.point(u), t)[name]
         )
 
-    def _solve_defining_system(self, name: str, x0: np.ndarray, step: float) -> tuple[Event | None, str]:
-        """Newton on the defining system of ``name`` from ``x0``: the event, or why there is none."""
+    def _solve_defining_system(
+        self, name: str, x0: np.ndarray, step: float
+    ) -> tuple[Event | None, str, bool]:
+        """Newton on the defining system of ``name`` from ``x0``: the event, or why there is none, and
+        whether the system is singular at its solution."""
         lay, w = self.layout, self.weights()
         system = self.defining_system(name)
         try:
             z = system.locate(x0, self.mesh, self.model.parameter_vector(self.params), self.reference)
         except ConvergenceError as exc:
-            return None, str(exc)
+            return None, str(exc), isinstance(exc, SingularSolutionError)
         x, aux = z[: lay.size], z[system.aux]
         distance = float(np.sqrt(np.sum(w * (x - x0) ** 2)))
         if distance > 2 * step:
             at = f"{self.parameters[0]} = {self.natural(x):.10g}"
-            return None, f"its system converged {distance / step:.3g} steps away (at {at})"
+            return None, f"its system converged {distance / step:.3g} steps away (at {at})", False
         data: dict = {}
         if name == "NS":
             theta = folded_angle(float(aux[-1]))
             if np.sin(theta) < ANGLE_TOL:  # the trivial multiplier (or a fold's, a flip's) solves it too
-                return None, f"its system converged to the multiplier {np.cos(theta):+.0f}"
+                return None, f"its system converged to the multiplier {np.cos(theta):+.0f}", False
             mu = self.multipliers(x)
             pair = np.argsort(np.abs(np.abs(mu - np.exp(1j * theta)) * np.abs(mu - np.exp(-1j * theta))))[:2]
             if np.min(np.abs(np.delete(mu, pair) - 1.0), initial=np.inf) > TRIVIAL_TOL:
-                return None, (
-                    f"no multiplier but the pair exp(+-{theta:.4g} i) is near 1: the pair is the trivial "
-                    "multiplier's, split by the discretisation (a fold nearby)"
+                return (
+                    None,
+                    (
+                        f"no multiplier but the pair exp(+-{theta:.4g} i) is near 1: the pair is the trivial "
+                        "multiplier's, split by the discretisation (a fold nearby)"
+                    ),
+                    False,
                 )
             data = {"angle": theta, "k": float(np.cos(theta))}
-        return self._event(name, x, data, self._refined_location(name, x))
+        return *self._event(name, x, data, self._refined_location(name, z)), False
 
     def _event(self, name: str, x: np.ndarray, data: dict, refined) -> tuple[Event | None, str]:
         """The located point ``x`` of ``name`` as an event (with its location on a refined mesh, if any),

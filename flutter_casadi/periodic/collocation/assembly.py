@@ -41,7 +41,7 @@ holds ``G_x^T psi``) is not assembled here.
 
 from __future__ import annotations
 
-from functools import partial
+from functools import lru_cache, partial
 
 import casadi as ca
 import numpy as np
@@ -52,7 +52,7 @@ from ...core.evaluation import Evaluator
 from ...core.scales import to_natural
 from ...core.sparse import csc_template, with_pattern
 from .condensation import Condensation
-from .scheme import interval_node_indices
+from .scheme import interval_function, interval_node_indices
 
 # the bordered Jacobian of larger systems is factorised by condensation (.condensation): at figure 9's
 # 4806 unknowns 3 times faster than SuperLU on the whole; below, SuperLU's LU costs under a millisecond
@@ -60,6 +60,36 @@ from .scheme import interval_node_indices
 # which near degenerate points, such as an orbit shrinking onto a Hopf point, or through the adapted
 # meshes of the freeplay models, shows in detections and steps)
 CONDENSE_UNKNOWNS = 2000
+KERNELS_KEPT = 16  # interval kernels remembered (models x parameters x NCOL)
+
+
+def collocation_kernels(model, param_slot: int, ncol: int) -> tuple:
+    """``(kernel, value_kernel, value_mapped, kernel_mapped)`` of the collocation intervals of ``model``
+    with parameter ``param_slot`` free: ``kernel (Y_i, T, h_i, p) -> (r, r_Y, r_T, r_lambda)`` of the
+    interval residual ``r`` (:func:`~.scheme.interval_function`), ``value_kernel`` its ``r`` alone,
+    and both as :class:`~flutter_casadi.core.codegen.MappedKernel` over the intervals (``T`` and ``p``
+    shared). One per model, parameter and ``NCOL``: every mesh size shares them (built, generated and
+    compiled once, per state of :func:`~flutter_casadi.core.codegen.enabled`)."""
+    return _collocation_kernels(model, param_slot, ncol, codegen.enabled())
+
+
+@lru_cache(maxsize=KERNELS_KEPT)
+def _collocation_kernels(model, param_slot: int, ncol: int, generated_c: bool) -> tuple:
+    n = model.n_states
+    Yv, T, h = ca.SX.sym("Y", n * (ncol + 1)), ca.SX.sym("T"), ca.SX.sym("h")
+    p = ca.SX.sym("p", len(model.params))
+    r = ca.vec(interval_function(model, ncol)(ca.reshape(Yv, n, ncol + 1), T, h, p))
+    outputs = [r, ca.jacobian(r, Yv), ca.jacobian(r, T), ca.jacobian(r, p)[:, param_slot]]
+    name = f"collocation_kernel_{codegen.c_identifier(model.name)}_{param_slot}_{ncol}"
+    kernel = ca.Function(name, [Yv, T, h, p], [ca.densify(x) for x in outputs])
+    value_kernel = ca.Function(f"{name}_value", [Yv, T, h, p], [r])
+    # mapped over the intervals, T and p shared (what depends on them alone computed once a call)
+    return (
+        kernel,
+        value_kernel,
+        codegen.MappedKernel(value_kernel, [1, 3]),
+        codegen.MappedKernel(kernel, [1, 3]),
+    )
 
 
 class CollocationAssembly:
@@ -79,15 +109,9 @@ class CollocationAssembly:
         n, m, N = lay.n_states, lay.ncol, lay.ntst
         self.rows, self.cols = n * m, n * (m + 1)
         self.intervals = interval_node_indices(N, m)
-        Yv, T, h = ca.SX.sym("Y", self.cols), ca.SX.sym("T"), ca.SX.sym("h")
-        p = ca.SX.sym("p", lay.n_params)
-        r = ca.vec(system.interval(ca.reshape(Yv, n, m + 1), T, h, p))
-        outputs = [r, ca.jacobian(r, Yv), ca.jacobian(r, T), ca.jacobian(r, p)[:, system.param_slot]]
-        name = f"collocation_kernel_{codegen.c_identifier(system.model.name)}_{system.param_slot}_{m}"
-        self.kernel = ca.Function(name, [Yv, T, h, p], [ca.densify(x) for x in outputs])
-        self.value_kernel = ca.Function(f"{name}_value", [Yv, T, h, p], [r])
-        # mapped over the intervals, T and p shared (what depends on them alone computed once a call)
-        self._value, self._full = (codegen.MappedKernel(f, [1, 3]) for f in (self.value_kernel, self.kernel))
+        self.kernel, self.value_kernel, self._value, self._full = collocation_kernels(
+            system.model, system.param_slot, m
+        )
         self.compiled = self._full.compiled
         self._pattern()
         condense = self.compiled and lay.size > CONDENSE_UNKNOWNS and Condensation.available(n, m)
@@ -215,6 +239,40 @@ ASSEMBLED = ("LPC", "PD", "NS")
 COMPILE_INSTRUCTIONS = 15_000
 
 
+@lru_cache(maxsize=KERNELS_KEPT)
+def cycle_kernel_function(model, slots: tuple[int, ...], ncol: int) -> ca.Function:
+    """``(Y_i, T, h_i, p, V_i, v_T) -> (r, r_Y, r_T, r_q, s, s_Y, s_T, s_q)`` of one interval: its
+    collocation residual ``r`` (:func:`~.scheme.interval_function`), ``s = r_Y V_i + r_T v_T`` (the
+    variational rows of the LPC, PD and NS systems) and their derivatives, ``q`` the parameters in
+    ``slots``. One per model, free parameters and ``NCOL``, whatever the mesh and the kind."""
+    n = model.n_states
+    Y, V = ca.SX.sym("Y", n * (ncol + 1)), ca.SX.sym("V", n * (ncol + 1))
+    T, h, vT = ca.SX.sym("T"), ca.SX.sym("h"), ca.SX.sym("vT")
+    p = ca.SX.sym("p", len(model.params))
+    free = ca.vertcat(*[p[k] for k in slots])
+    r = ca.vec(interval_function(model, ncol)(ca.reshape(Y, n, ncol + 1), T, h, p))
+    s = ca.jtimes(r, ca.vertcat(Y, T), ca.vertcat(V, vT))  # forward mode: half the terms of r_Y V
+    outputs = [r, ca.jacobian(r, Y), ca.jacobian(r, T), ca.jacobian(r, free)]
+    outputs += [s, ca.jacobian(s, Y), ca.jacobian(s, T), ca.jacobian(s, free)]
+    name = f"cycle_kernel_{codegen.c_identifier(model.name)}_{'_'.join(map(str, slots))}_{ncol}"
+    return ca.Function(name, [Y, T, h, p, V, vT], [ca.densify(x) for x in outputs])
+
+
+def cycle_kernel(model, slots: tuple[int, ...], ncol: int) -> codegen.MappedKernel | None:
+    """:func:`cycle_kernel_function` as a :class:`~flutter_casadi.core.codegen.MappedKernel` over the
+    intervals (``T``, ``p``, ``v_T`` shared), or None for a kernel too large to compile
+    (:data:`COMPILE_INSTRUCTIONS`); one per state of :func:`~flutter_casadi.core.codegen.enabled`."""
+    return _cycle_kernel(model, slots, ncol, codegen.enabled())
+
+
+@lru_cache(maxsize=KERNELS_KEPT)
+def _cycle_kernel(model, slots: tuple[int, ...], ncol: int, generated_c: bool) -> codegen.MappedKernel | None:
+    kernel = cycle_kernel_function(model, slots, ncol)
+    return (
+        codegen.MappedKernel(kernel, [1, 3, 5]) if kernel.n_instructions() <= COMPILE_INSTRUCTIONS else None
+    )
+
+
 class CycleBifurcationAssembly:
     """``H(u, data)`` and ``H_u(u, data)`` (scipy CSC) of an LPC, PD or NS defining system.
 
@@ -226,28 +284,17 @@ class CycleBifurcationAssembly:
         if system.kind not in ASSEMBLED:
             raise ValueError(f"no numeric assembly of the {system.kind} system")
         self.system = system
-        col, lay = system.collocation, system.layout
+        lay = system.layout
         self.layout = lay
         n, m, N = lay.n_states, lay.ncol, lay.ntst
         self.rows, self.cols = n * m, n * (m + 1)
         self.intervals = interval_node_indices(N, m)
         self.eigen = {"LPC": 1, "PD": 1, "NS": 2}[system.kind]  # variational blocks
         self.slots = [system.model.check_param(q) for q in system.free]
-        Y, V = ca.SX.sym("Y", self.cols), ca.SX.sym("V", self.cols)
-        T, h, vT = ca.SX.sym("T"), ca.SX.sym("h"), ca.SX.sym("vT")
-        p = ca.SX.sym("p", lay.n_params)
-        free = ca.vertcat(*[p[k] for k in self.slots])
-        r = ca.vec(col.interval(ca.reshape(Y, n, m + 1), T, h, p))
-        s = ca.jtimes(r, ca.vertcat(Y, T), ca.vertcat(V, vT))  # forward mode: half the terms of r_Y V
-        outputs = [r, ca.jacobian(r, Y), ca.jacobian(r, T), ca.jacobian(r, free)]
-        outputs += [s, ca.jacobian(s, Y), ca.jacobian(s, T), ca.jacobian(s, free)]
-        slots = "_".join(map(str, self.slots))
-        name = f"cycle_kernel_{codegen.c_identifier(system.model.name)}_{slots}_{m}"
-        kernel = ca.Function(name, [Y, T, h, p, V, vT], [ca.densify(x) for x in outputs])
-        if kernel.n_instructions() <= COMPILE_INSTRUCTIONS:
-            self._kernel = codegen.MappedKernel(kernel, [1, 3, 5])
-        else:
-            self._kernel = Evaluator(kernel.map(f"{name}_map", "serial", N, [1, 3, 5], []))
+        self._kernel = cycle_kernel(system.model, tuple(self.slots), m)
+        if self._kernel is None:
+            kernel = cycle_kernel_function(system.model, tuple(self.slots), m)
+            self._kernel = Evaluator(kernel.map(f"{kernel.name()}_map", "serial", N, [1, 3, 5], []))
         self.shape = (system.n_equations, system.n_unknowns)
         self._pattern()
 

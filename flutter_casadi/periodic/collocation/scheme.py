@@ -1,4 +1,5 @@
-"""The collocation scheme of one mesh interval: nodes, Gauss points, Lagrange basis and its derivatives.
+"""The collocation scheme of one mesh interval: nodes, Gauss points, Lagrange basis and its derivatives,
+and a model's collocation residual on one interval.
 
 In local coordinate ``z`` in ``[0, 1]`` the polynomial of degree ``m = NCOL`` interpolates the values
 at the ``m + 1`` equally spaced nodes ``z_j = j / m``; the collocation equations hold at the ``m``
@@ -8,11 +9,13 @@ Gauss-Legendre points ``c_k`` (:func:`casadi.collocation_points`) with weights `
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache, cached_property
+from functools import cache, cached_property, lru_cache
 from math import factorial
 
 import casadi as ca
 import numpy as np
+
+from ...model.ode import Model
 
 
 def interval_node_indices(ntst: int, ncol: int) -> np.ndarray:
@@ -95,3 +98,20 @@ class CollocationScheme:
         """``B[q, j] = l_j(z_q)`` for local coordinates ``z``."""
         z = np.asarray(z, dtype=float)
         return np.stack([lj(z) for lj in self.basis], axis=-1)
+
+
+@lru_cache(maxsize=16)
+def interval_function(model: Model, ncol: int) -> ca.Function:
+    """``(Y_i, T, h_i, p) -> Y_i D^T - h_i T f(Y_i B^T, p)``: the collocation residuals of one interval
+    at its ``m = ncol`` Gauss points (``h_i`` times ``y' - T f``), ``n x m``, ``Y_i`` its ``n x (m + 1)``
+    node values and ``B``, ``D`` the scheme's basis values and derivatives (in the interval's own
+    variable) there; one per model and ``NCOL``, whatever the mesh, so that the kernels built from it
+    are too."""
+    scheme = CollocationScheme(ncol)
+    n, m = model.n_states, ncol
+    Y, T, h = ca.SX.sym("Y", n, m + 1), ca.SX.sym("T"), ca.SX.sym("h")
+    p = ca.SX.sym("p", len(model.params))
+    at_gauss = ca.mtimes(Y, ca.DM(scheme.values.T))  # n x m
+    slopes = ca.mtimes(Y, ca.DM(scheme.derivatives.T))
+    f = model.function.map(m)(at_gauss, p)
+    return ca.Function("collocation_interval", [Y, T, h, p], [slopes - h * T * f])

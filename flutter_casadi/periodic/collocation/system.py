@@ -33,7 +33,7 @@ import numpy as np
 
 from ...model.ode import Model
 from .mesh import Mesh
-from .scheme import CollocationScheme, interval_node_indices
+from .scheme import CollocationScheme, interval_function, interval_node_indices
 
 
 @dataclass(frozen=True)
@@ -133,7 +133,7 @@ class CollocationSystem(LazySymbolic):
         self.param_slot = model.check_param(param)
         self.scheme = CollocationScheme(ncol)
         self.layout = OrbitLayout(model.n_states, ntst, ncol, len(model.params))
-        self.interval = self.interval_function()
+        self.interval = interval_function(model, ncol)
 
     def _build(self) -> tuple[ca.Function, ca.Function]:
         return self._residual_function()
@@ -143,16 +143,6 @@ class CollocationSystem(LazySymbolic):
         from .assembly import CollocationAssembly
 
         return CollocationAssembly(self)
-
-    def interval_function(self) -> ca.Function:
-        """``(Y_i, T, h_i, p) -> h``-scaled collocation residuals of one interval, ``n x m``."""
-        n, m = self.layout.n_states, self.layout.ncol
-        Y, T, h = ca.SX.sym("Y", n, m + 1), ca.SX.sym("T"), ca.SX.sym("h")
-        p = ca.SX.sym("p", self.layout.n_params)
-        at_gauss = ca.mtimes(Y, ca.DM(self.scheme.values.T))  # n x m
-        slopes = ca.mtimes(Y, ca.DM(self.scheme.derivatives.T))
-        f = self.model.function.map(m)(at_gauss, p)
-        return ca.Function("collocation_interval", [Y, T, h, p], [slopes - h * T * f])
 
     @cached_property
     def _defect(self) -> ca.Function:
