@@ -435,6 +435,17 @@ void condition_numbers(const double *F, int K, int n, double *cond) {
   }
 }
 
+/* X = M X for n x n matrices (row-major), through the n x n scratch T. */
+static void multiply_into(const double *M, double *X, int n, double *T) {
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      double t = 0.0;
+      for (int l = 0; l < n; ++l) t += M[i * n + l] * X[l * n + j];
+      T[i * n + j] = t;
+    }
+  memcpy(X, T, sizeof(double) * n * n);
+}
+
 /* Consecutive factors F (K x n x n) multiplied while the product of their condition numbers stays
  * within bound (floquet.group_factors): the groups into G, their number returned; P = their product. */
 int group_factors(const double *F, const double *cond, int K, int n, double bound, double *G, double *P) {
@@ -445,13 +456,7 @@ int group_factors(const double *F, const double *cond, int K, int n, double boun
   for (int k = 1; k < K; ++k) {
     const double *M = F + (long)k * nn;
     if (c * cond[k] <= bound) {
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-          double t = 0.0;
-          for (int l = 0; l < n; ++l) t += M[i * n + l] * current[l * n + j];
-          T[i * n + j] = t;
-        }
-      memcpy(current, T, sizeof(double) * nn);
+      multiply_into(M, current, n, T);
       c *= cond[k];
     } else {
       current = G + (long)(++groups) * nn;
@@ -461,16 +466,7 @@ int group_factors(const double *F, const double *cond, int K, int n, double boun
   }
   groups += 1;
   memcpy(P, G, sizeof(double) * nn);
-  for (int g = 1; g < groups; ++g) {
-    const double *M = G + (long)g * nn;
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) {
-        double t = 0.0;
-        for (int l = 0; l < n; ++l) t += M[i * n + l] * P[l * n + j];
-        T[i * n + j] = t;
-      }
-    memcpy(P, T, sizeof(double) * nn);
-  }
+  for (int g = 1; g < groups; ++g) multiply_into(G + (long)g * nn, P, n, T);
   return groups;
 }
 """
