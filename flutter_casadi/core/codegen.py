@@ -25,9 +25,10 @@ import re
 import shutil
 import subprocess
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from itertools import accumulate
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -186,6 +187,25 @@ def compiled_library(source: str, name: str, level: str = "-O3") -> Path | None:
         detail = (getattr(exc, "stderr", None) or str(exc)).strip().splitlines()
         _warn_once(f"compile:{name}", f"C compilation of {name} failed ({detail[0] if detail else exc})")
         return None
+
+
+C_DOUBLES = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")  # ctypes: a float64 array
+C_INTS = np.ctypeslib.ndpointer(dtype=np.intc, flags="C_CONTIGUOUS")  # ctypes: a C int array
+
+
+def loaded_library(
+    source: str, name: str, signatures: Mapping[str, tuple[Sequence[Any], Any]]
+) -> ctypes.CDLL | None:
+    """:func:`compiled_library` of ``source`` loaded by ``ctypes``, each function named in
+    ``signatures`` (``{name: (argtypes, restype)}``) typed; ``None`` where there is no library."""
+    path = compiled_library(source, name)
+    if path is None:
+        return None
+    library = ctypes.CDLL(str(path))
+    for symbol, (argtypes, restype) in signatures.items():
+        function = getattr(library, symbol)
+        function.argtypes, function.restype = argtypes, restype
+    return library
 
 
 class MappedKernel:

@@ -182,13 +182,7 @@ MAX_ROWS = 4096  # an interval's rows (n m), the bound of condense_rhs's work ar
 @cache
 def library() -> ctypes.CDLL | None:
     """The compiled condensation, or ``None`` (no compiler, generated C disabled)."""
-    path = codegen.compiled_library(SOURCE, "collocation_condensation")
-    if path is None:
-        return None
-    lib = ctypes.CDLL(str(path))
-    doubles = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-    ints = np.ctypeslib.ndpointer(dtype=np.intc, flags="C_CONTIGUOUS")
-    i = ctypes.c_int
+    i, doubles, ints = ctypes.c_int, codegen.C_DOUBLES, codegen.C_INTS
     signatures = {
         "condense": (
             [
@@ -212,10 +206,7 @@ def library() -> ctypes.CDLL | None:
         "condense_rhs": ([i, i, i, doubles, ints, i, doubles, doubles, doubles, doubles], None),
         "condense_back": ([i, i, i, doubles, doubles, doubles, doubles], None),
     }
-    for name, (argtypes, restype) in signatures.items():
-        function = getattr(lib, name)
-        function.argtypes, function.restype = argtypes, restype
-    return lib
+    return codegen.loaded_library(SOURCE, "collocation_condensation", signatures)
 
 
 class Condensation:

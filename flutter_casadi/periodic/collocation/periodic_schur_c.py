@@ -1,5 +1,5 @@
 """The periodic Schur iteration of :mod:`.floquet` in C: the same algorithm, step for step, compiled
-once per machine (:func:`flutter_casadi.core.codegen.compiled_library`) and called through ctypes.
+once per machine (:func:`flutter_casadi.core.codegen.loaded_library`) and called through ctypes.
 
 The Python implementation spends milliseconds per orbit in interpreter overhead on products of
 twenty-odd 2 x 2 or 4 x 4 factors; in C the same arithmetic takes microseconds. The results agree
@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import ctypes
 from functools import cache
-
-import numpy as np
 
 from ...core import codegen
 
@@ -478,19 +476,11 @@ MAX_BLOCK = 8192  # MAXW above: entries of an interval Jacobian
 @cache
 def library() -> ctypes.CDLL | None:
     """The compiled library (built once per machine, cached), or ``None`` (no compiler, C disabled)."""
-    path = codegen.compiled_library(SOURCE, "periodic_schur")
-    if path is None:
-        return None
-    lib = ctypes.CDLL(str(path))
-    doubles = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-    i = ctypes.c_int
+    i, doubles = ctypes.c_int, codegen.C_DOUBLES
     signatures = {
         "periodic_schur_eigenvalues": ([doubles, i, i, i, doubles, doubles], i),
         "group_factors": ([doubles, doubles, i, i, ctypes.c_double, doubles, doubles], i),
         "condition_numbers": ([doubles, i, i, doubles], None),
         "transfer_matrices": ([doubles, i, i, i, i, doubles], i),
     }
-    for name, (argtypes, restype) in signatures.items():
-        function = getattr(lib, name)
-        function.argtypes, function.restype = argtypes, restype
-    return lib
+    return codegen.loaded_library(SOURCE, "periodic_schur", signatures)
