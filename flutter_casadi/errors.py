@@ -1,4 +1,13 @@
-"""The project's exceptions. The CLI turns any :class:`FlutterError` into a one-line message."""
+"""The project's exceptions, and :func:`parsed_file`: a user's file read with its faults as
+:class:`InputError`. The CLI turns any :class:`FlutterError` into a one-line message."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+T = TypeVar("T")
 
 
 class FlutterError(Exception):
@@ -22,3 +31,16 @@ def one_line(exc: BaseException, typed: bool = False) -> str:
     of this project is prefixed by its type's name (a fault, not the user's input)."""
     text = " ".join(str(exc).split()) or type(exc).__name__
     return f"{type(exc).__name__}: {text}" if typed and not isinstance(exc, FlutterError) else text
+
+
+def parsed_file(
+    path: Path, parse: Callable[[str], T], invalid: type[Exception], missing: str, malformed: str
+) -> T:
+    """``parse`` of the text of the user's file ``path``; an :class:`InputError` ``missing`` where there is
+    no such file, ``"PATH: " + malformed.format(error)`` where ``parse`` raises ``invalid``."""
+    try:
+        return parse(path.read_text())
+    except FileNotFoundError:
+        raise InputError(missing) from None
+    except invalid as exc:
+        raise InputError(f"{path}: {malformed.format(exc)}") from None

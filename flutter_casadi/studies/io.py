@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint, Stop, StopReason
-from ..errors import InputError
+from ..errors import InputError, parsed_file
 from ..model.ode import Model
 
 SUMMARY = "summary.json"
@@ -277,12 +277,9 @@ def read_results(out_dir: str | Path) -> tuple[dict[str, Any], dict[int, dict[st
     """``(summary, {branch id: arrays})`` from a results directory; :class:`InputError` if unreadable."""
     out = Path(out_dir)
     path = out / SUMMARY
-    try:
-        summary = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"no {SUMMARY} in {out}") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    summary = parsed_file(
+        path, json.loads, json.JSONDecodeError, f"no {SUMMARY} in {out}", "not valid JSON ({})"
+    )
     arrays: dict[int, dict[str, np.ndarray]] = {}
     for record in summary.get("branches", []):
         npz = out / record["arrays"]

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..errors import InputError
+from ..errors import InputError, parsed_file
 from ..model.library import load_model
 from .schema import COMMON, DEFAULT_PLOT, FIGURE, KINDS, PANEL, PLOTS, TOP, check_table, is_number, short
 
@@ -102,12 +102,9 @@ def load_problem_file(
     An id that names no analysis of the file is an :class:`InputError`.
     """
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"problem file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: malformed TOML: {exc}") from None
+    data = parsed_file(
+        path, tomllib.loads, tomllib.TOMLDecodeError, f"problem file not found: {path}", "malformed TOML: {}"
+    )
     try:
         if overrides:
             _override(data, overrides)
