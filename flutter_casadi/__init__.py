@@ -34,7 +34,6 @@ _EXPORTS = {
     "Settings": "core.continuation",
     "Mark": "core.continuation",
     "continue_branch": "core.continuation",
-    "continue_both_ways": "core.continuation",
     "Branch": "core.branch",
     "Point": "core.branch",
     "SpecialPoint": "core.branch",

@@ -20,8 +20,8 @@ The engine knows nothing of what ``u`` means: problems supply residual, output a
 branch at a corrected point it gives a :class:`~flutter_casadi.core.branch.Stop` for (that point is
 not accepted: an orbit family's period blow-up, say). Every end has a named
 :class:`~flutter_casadi.core.branch.StopReason`. SIGINT or SIGTERM ends the branch cleanly with every
-point kept (``interrupted``, :mod:`flutter_casadi.core.interrupt`). :func:`continue_both_ways` traces a
-branch both ways from a point and joins the halves.
+point kept (``interrupted``, :mod:`flutter_casadi.core.interrupt`). :func:`continue_branch` with
+``both_ways`` traces a branch both ways from a point and joins the halves.
 """
 
 from __future__ import annotations
@@ -106,6 +106,7 @@ def continue_branch(
     marks: Sequence[Mark] = (),
     exact_tangent: bool = False,
     progress: str | None = None,
+    both_ways: bool = False,
 ) -> Branch:
     """Follow the solution curve of ``problem`` through the solution ``u0``.
 
@@ -113,8 +114,29 @@ def continue_branch(
     ``exact_tangent`` it *is* the first tangent (branch switching, where ``G_u`` has a 2-d kernel).
     ``bounds`` maps unknown indices to ``(lo, hi)``: leaving them ends the branch at an EP located
     on the bound. ``marks`` are user points (UZ). ``progress`` is the label of a progress bar shown
-    only on a terminal.
+    only on a terminal. With ``both_ways`` the branch is followed along ``-direction``, then
+    ``+direction``, ``problem.restart()`` before each half returning the problem to its start, and
+    the halves are joined (:func:`trace_both_ways`).
     """
+    if direction is None:
+        direction = np.zeros(problem.n_unknowns)
+        direction[problem.parameter_index] = 1.0
+    if both_ways:
+
+        def half(sign: float) -> Branch:
+            problem.restart()
+            return continue_branch(
+                problem,
+                u0,
+                sign * np.asarray(direction, float),
+                settings,
+                bounds,
+                marks,
+                exact_tangent,
+                progress,
+            )
+
+        return trace_both_ways(half)
     settings = settings or Settings()
     bounds = {_keyed(problem, index): box for index, box in (bounds or {}).items()}
     marks = [(_keyed(problem, mark.index), mark) for mark in marks]
@@ -124,9 +146,6 @@ def continue_branch(
         params=dict(problem.params),
         state_names=list(problem.state_names),
     )
-    if direction is None:
-        direction = np.zeros(problem.n_unknowns)
-        direction[problem.parameter_index] = 1.0
     # references (phase, mesh, ...) from u0; a resized problem carries u0 and the direction over
     u0, direction = problem.accept(np.array(u0, float), np.asarray(direction, float))
     w = problem.weights()
@@ -250,32 +269,6 @@ def trace_both_ways(half: Callable[[float], Branch]) -> Branch:
     if interrupt.stopping([backward]):
         return join_opposite(backward, _unstarted(backward))
     return join_opposite(backward, half(1.0))
-
-
-def continue_both_ways(
-    problem: ContinuationProblem,
-    u0: np.ndarray,
-    direction: np.ndarray | None = None,
-    settings: Settings | None = None,
-    bounds: dict[int, tuple[float, float]] | None = None,
-    marks: Sequence[Mark] = (),
-    exact_tangent: bool = False,
-    progress: str | None = None,
-) -> Branch:
-    """The branch through ``u0`` followed along ``-direction`` and ``+direction`` (default: the
-    continuation parameter's), the halves joined (:func:`trace_both_ways`); ``problem.restart()``
-    before each half returns the problem to its start. Arguments as for :func:`continue_branch`."""
-    if direction is None:
-        direction = np.zeros(problem.n_unknowns)
-        direction[problem.parameter_index] = 1.0
-
-    def half(sign: float) -> Branch:
-        problem.restart()
-        return continue_branch(
-            problem, u0, sign * np.asarray(direction, float), settings, bounds, marks, exact_tangent, progress
-        )
-
-    return trace_both_ways(half)
 
 
 def _unstarted(branch: Branch) -> Branch:

@@ -220,7 +220,8 @@ class ContinuationProblem:
 
     def restart(self) -> None:
         """Return to the state the problem had at the start of the branch (references, mesh): called
-        before each half of :func:`~flutter_casadi.core.continuation.continue_both_ways`."""
+        before each half of a branch traced both ways
+        (:func:`~flutter_casadi.core.continuation.continue_branch`)."""
 
     def end_of_branch(self, u: np.ndarray) -> Stop | None:
         """Why the corrected point ``u`` ends the branch (it is not accepted), or None to go on."""

@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint
-from ..core.continuation import Mark, Settings, continue_both_ways, locate_on_branch
+from ..core.continuation import Mark, Settings, continue_branch, locate_on_branch
 from ..core.newton import jacobian_function, newton
 from ..core.problem import ContinuationProblem, Event
 from ..core.scales import check_scale, natural_expression, to_internal, to_natural
@@ -330,4 +330,6 @@ def bifurcation_curve(
     label = f"{point.type} curve" if progress else None
     check_scale(free[1], scales[1], *marks)
     uz = [Mark(n + 1, to_internal(v, scales[1])) for v in marks]
-    return continue_both_ways(problem, problem.u0, direction, settings, bounds, uz, progress=label)
+    return continue_branch(
+        problem, problem.u0, direction, settings, bounds, uz, progress=label, both_ways=True
+    )

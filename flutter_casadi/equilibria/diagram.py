@@ -11,7 +11,7 @@ import numpy as np
 
 from ..core import interrupt
 from ..core.branch import Branch, Stop, StopReason
-from ..core.continuation import Mark, Settings, continue_both_ways
+from ..core.continuation import Mark, Settings, continue_branch
 from ..core.problem import Event
 from ..core.scales import check_scale, to_internal
 from ..core.switching import branch_point_directions
@@ -69,8 +69,8 @@ def equilibrium_branches(
     uz = [Mark(n, to_internal(v, scale)) for v in marks]
 
     def trace(u0: np.ndarray, direction: np.ndarray, exact: bool, label: str) -> Branch:
-        return continue_both_ways(
-            problem, u0, direction, settings, bounds, uz, exact, label if progress else None
+        return continue_branch(
+            problem, u0, direction, settings, bounds, uz, exact, label if progress else None, both_ways=True
         )
 
     e = np.zeros(n + 1)

@@ -26,7 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint, Stop, StopReason
-from ..core.continuation import Mark, Settings, arclength_system, continue_both_ways, locate_on_branch
+from ..core.continuation import Mark, Settings, arclength_system, continue_branch, locate_on_branch
 from ..core.newton import newton
 from ..core.problem import ContinuationProblem, Event
 from ..core.scales import check_scale, to_internal, to_natural
@@ -390,7 +390,9 @@ def cycle_bifurcation_curve(
     direction = unit(problem.n_unknowns, i + 1)
     label = f"{special_point.type} curve" if progress else None
     uz = [Mark(i + 1, to_internal(v, scales[1])) for v in marks]
-    curve = continue_both_ways(problem, problem.u0, direction, settings, bounds, uz, progress=label)
+    curve = continue_branch(
+        problem, problem.u0, direction, settings, bounds, uz, progress=label, both_ways=True
+    )
     if problem.kind == "LPC":
         for at_start, stop in zip((True, False), curve.stops, strict=True):
             if stop.reason is StopReason.SPECIAL_POINT and curve.n_points >= 3:

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint
-from ..core.continuation import Settings, continue_both_ways
+from ..core.continuation import Settings, continue_branch
 from ..core.problem import Event
 from ..core.sparse import unit
 from ..errors import InputError
@@ -161,6 +161,8 @@ def homoclinic_curve(
     settings = settings or Settings.for_span(span, 200, 50, corrector="newton")
     direction = unit(problem.n_unknowns, lay.period)
     label = "homoclinic curve" if progress else None
-    curve = continue_both_ways(problem, problem.start, direction, settings, bounds, progress=label)
+    curve = continue_branch(
+        problem, problem.start, direction, settings, bounds, progress=label, both_ways=True
+    )
     curve.kind = "HOM"
     return curve

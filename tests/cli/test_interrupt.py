@@ -213,7 +213,7 @@ LONG_FOLD = f"""
 def test_signal_during_an_equilibrium_branch_keeps_its_points(runs, tmp_path, signum):
     """``run`` of a 30000-step branch, signalled a second into it: the branch ends there, interrupted
     (the second half never began), and summary, arrays, figure and summary.md are written."""
-    trace = Probe("flutter_casadi.core.continuation:continue_both_ways", tmp_path / "branch")
+    trace = Probe("flutter_casadi.core.continuation:continue_branch", tmp_path / "branch")
     out = tmp_path / "out"
     run = runs(tmp_path, ["run", problem(tmp_path, LONG_FOLD), "-o", out], (trace,))
     run.entered(trace)
@@ -411,7 +411,7 @@ def test_a_signal_while_results_are_written_writes_them_as_stopped(runs, tmp_pat
 def test_a_second_signal_exits_at_once(runs, tmp_path):
     """SIGINT during the branch, then SIGTERM while what exists is being written (held there by the
     probe for 30 s): the process exits at once with 143."""
-    trace = Probe("flutter_casadi.core.continuation:continue_both_ways", tmp_path / "branch")
+    trace = Probe("flutter_casadi.core.continuation:continue_branch", tmp_path / "branch")
     write = Probe("flutter_casadi.studies.io:write_results", tmp_path / "write", pause=30.0)
     argv = ["continue", user_model("fold"), "--param", "mu", "--range", -1, 2, "--start", 1, "-o", tmp_path]
     run = runs(tmp_path, argv, (trace, write))
