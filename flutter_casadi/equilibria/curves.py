@@ -26,7 +26,8 @@ import casadi as ca
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint
-from ..core.continuation import Mark, Settings, continue_branch, locate_on_branch
+from ..core.continuation import Settings, locate_on_branch
+from ..core.curves import continue_curve
 from ..core.newton import jacobian_function, newton
 from ..core.problem import ContinuationProblem, Event
 from ..core.scales import check_scale, natural_expression, to_internal, to_natural
@@ -317,19 +318,7 @@ def bifurcation_curve(
     else:
         raise InputError(f"cannot continue a {point.type} point in two parameters (HB, LP or BP)")
     n = model.n_states
-    bounds = {}
-    for i, (name, (lo, hi), scale) in enumerate(zip(free, ranges, scales, strict=True)):
-        if not hi > lo:
-            raise InputError(f"empty range for {name}: [{lo:g}, {hi:g}]")
-        check_scale(name, scale, lo, hi)
-        bounds[n + i] = (to_internal(lo, scale), to_internal(hi, scale))
-    span = max(hi - lo for lo, hi in bounds.values())
-    settings = settings or Settings.for_span(span, 200, 50)
-    direction = np.zeros(problem.n_unknowns)
-    direction[n + 1] = 1.0
     label = f"{point.type} curve" if progress else None
-    check_scale(free[1], scales[1], *marks)
-    uz = [Mark(n + 1, to_internal(v, scales[1])) for v in marks]
-    return continue_branch(
-        problem, problem.u0, direction, settings, bounds, uz, progress=label, both_ways=True
+    return continue_curve(
+        problem, problem.u0, (n, n + 1), free, ranges, scales, settings, marks=marks, progress=label
     )

@@ -26,7 +26,8 @@ from functools import cached_property
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint, Stop, StopReason
-from ..core.continuation import Mark, Settings, arclength_system, continue_branch, locate_on_branch
+from ..core.continuation import Settings, arclength_system, locate_on_branch
+from ..core.curves import continue_curve
 from ..core.newton import newton
 from ..core.problem import ContinuationProblem, Event
 from ..core.scales import check_scale, to_internal, to_natural
@@ -379,20 +380,12 @@ def cycle_bifurcation_curve(
     problem = CycleBifurcationCurve(
         model, special_point.type, free, special_point.params, scales, mesh, special_point.u, adapt_every
     )
-    i, bounds = problem.parameter_index, {}
-    for k, (name, (lo, hi), scale) in enumerate(zip(free, ranges, scales, strict=True)):
-        if not hi > lo:
-            raise InputError(f"empty range for {name}: [{lo:g}, {hi:g}]")
-        check_scale(name, scale, lo, hi)
-        bounds[i + k] = (to_internal(lo, scale), to_internal(hi, scale))
-    span = max(hi - lo for lo, hi in bounds.values())
-    settings = settings or Settings.for_span(span, 200, 50, corrector="newton")
-    direction = unit(problem.n_unknowns, i + 1)
+    indices = (problem.parameter_index, problem.parameter_index + 1)
     label = f"{special_point.type} curve" if progress else None
-    uz = [Mark(i + 1, to_internal(v, scales[1])) for v in marks]
-    curve = continue_branch(
-        problem, problem.u0, direction, settings, bounds, uz, progress=label, both_ways=True
-    )
+    curve = continue_curve(
+        problem, problem.u0, indices, free, ranges, scales, settings, corrector="newton", marks=marks,
+        progress=label,
+    )  # fmt: skip
     if problem.kind == "LPC":
         for at_start, stop in zip((True, False), curve.stops, strict=True):
             if stop.reason is StopReason.SPECIAL_POINT and curve.n_points >= 3:

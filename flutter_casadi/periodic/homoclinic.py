@@ -20,9 +20,9 @@ import casadi as ca
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint
-from ..core.continuation import Settings, continue_branch
+from ..core.continuation import Settings
+from ..core.curves import continue_curve
 from ..core.problem import Event
-from ..core.sparse import unit
 from ..errors import InputError
 from ..model.ode import Model
 from .collocation.mesh import Mesh
@@ -149,20 +149,10 @@ def homoclinic_curve(
     problem = FixedPeriodProblem(
         model, free[0], free[1], special_point.params, mesh, special_point.u, adapt_every
     )
-    lay = problem.layout
-    bounds = {}
-    for index, (name, (lo, hi)) in zip(
-        (lay.parameter, lay.period), zip(free, ranges, strict=True), strict=True
-    ):
-        if not hi > lo:
-            raise InputError(f"empty range for {name}: [{lo:g}, {hi:g}]")
-        bounds[index] = (lo, hi)
-    span = max(hi - lo for lo, hi in bounds.values())
-    settings = settings or Settings.for_span(span, 200, 50, corrector="newton")
-    direction = unit(problem.n_unknowns, lay.period)
+    indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
-    curve = continue_branch(
-        problem, problem.start, direction, settings, bounds, progress=label, both_ways=True
+    curve = continue_curve(
+        problem, problem.start, indices, free, ranges, scales, settings, corrector="newton", progress=label
     )
     curve.kind = "HOM"
     return curve
