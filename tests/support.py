@@ -35,21 +35,32 @@ def continue_command(
     return ["continue", model, *settings, "--param", param, "--range", lo, hi, *options]
 
 
+def continuation_analysis(name: str, param: str, bounds: tuple[float, float], *keys: str) -> str:
+    """The TOML of a problem file's continuation analysis ``name`` in ``param`` over ``bounds``, then
+    the TOML lines ``keys`` (its other keys, or the tables after it)."""
+    lo, hi = bounds
+    lines = [
+        "[[analysis]]",
+        f'id = "{name}"',
+        'kind = "continuation"',
+        f'param = "{param}"',
+        f"range = [{lo}, {hi}]",
+    ]
+    return "\n".join([*lines, *keys]) + "\n"
+
+
+def continuation_problem(model: str, name: str, param: str, bounds: tuple[float, float], *keys: str) -> str:
+    """A problem file on ``model`` of the :func:`continuation_analysis` ``name`` (and the TOML ``keys``)."""
+    return f'model = "{model}"\n' + continuation_analysis(name, param, bounds, *keys)
+
+
 def bautin_folds_problem(
     mu_range: tuple[float, float], beta_range: tuple[float, float], *eq_keys: str
 ) -> str:
     """A problem file on the Bautin normal form: analysis ``eq``, the equilibria and cycles in ``mu``
     over ``mu_range`` (with the TOML lines ``eq_keys``), and ``folds``, the curve of its LPC points
     in ``(mu, beta)`` over ``beta_range``."""
-    lines = [
-        f'model = "{MODELS / "normal_forms.py"}:bautin"',
-        "[[analysis]]",
-        'id = "eq"',
-        'kind = "continuation"',
-        'param = "mu"',
-        f"range = [{mu_range[0]}, {mu_range[1]}]",
-        "periodic = true",
-        *eq_keys,
+    folds = [
         "[[analysis]]",
         'id = "folds"',
         'kind = "curve"',
@@ -58,7 +69,9 @@ def bautin_folds_problem(
         'second = "beta"',
         f"second_range = [{beta_range[0]}, {beta_range[1]}]",
     ]
-    return "\n".join(lines) + "\n"
+    return continuation_problem(
+        user_model("bautin"), "eq", "mu", mu_range, "periodic = true", *eq_keys, *folds
+    )
 
 
 @dataclass

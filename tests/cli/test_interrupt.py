@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support import MODELS, ROOT, user_model
+from support import MODELS, ROOT, continuation_problem, user_model
 
 STOPPED_WITHIN = 2.5  # s from the signal to the process's end: the contract's 2 s, on a loaded machine
 AT_ONCE = 0.5  # s: a second signal
@@ -197,16 +197,8 @@ def problem(tmp_path: Path, text: str) -> Path:
     return path
 
 
-LONG_FOLD = f"""
-    model = "{user_model("fold")}"
-    [[analysis]]
-    id = "long"
-    kind = "continuation"
-    param = "mu"
-    range = [-1.0, 2.0]
-    start = [1.0]
-    settings = {{ ds = 1e-4, ds_max = 1e-4, max_steps = 20000 }}
-"""
+LONG_STEPS = "settings = { ds = 1e-4, ds_max = 1e-4, max_steps = 20000 }"  # a branch lasting many seconds
+LONG_FOLD = continuation_problem(user_model("fold"), "long", "mu", (-1.0, 2.0), "start = [1.0]", LONG_STEPS)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
@@ -254,16 +246,9 @@ def test_sigint_while_ipopt_corrects_stops_the_run(runs, tmp_path):
     begins (about 10 ms each); CasADi turns it into IPOPT's failure (and a warning, not shown), the
     corrector's ConvergenceError, and the run still stops. Tried up to five times until a signal met
     IPOPT itself (one that lands in the Python around it must stop the run as well)."""
-    text = f"""
-        model = "{MODELS / "long_runs.py"}:deep_fold"
-        [[analysis]]
-        id = "ipopt"
-        kind = "continuation"
-        param = "mu"
-        range = [-1.0, 2.0]
-        start = [1.0, 0.0]
-        settings = {{ corrector = "ipopt", ds = 1e-3, ds_max = 1e-3, max_steps = 5000 }}
-    """
+    settings = 'settings = { corrector = "ipopt", ds = 1e-3, ds_max = 1e-3, max_steps = 5000 }'
+    model = f"{MODELS / 'long_runs.py'}:deep_fold"
+    text = continuation_problem(model, "ipopt", "mu", (-1.0, 2.0), "start = [1.0, 0.0]", settings)
     outcomes = []
     for attempt in range(5):
         here = tmp_path / str(attempt)
@@ -288,20 +273,10 @@ def test_sigint_while_casadi_builds_the_ipopt_solver(runs, tmp_path):
     """The IPOPT corrector of a family of cycles on 200 intervals takes CasADi seconds of C++ to build,
     with no signal check: the build runs in a thread the signal abandons, and the run stops at once
     (exit 130, not a crash of the abandoned thread at exit)."""
-    text = f"""
-        model = "{user_model("hopf")}"
-        [[analysis]]
-        id = "cycles"
-        kind = "continuation"
-        param = "mu"
-        range = [-1.0, 1.0]
-        periodic = true
-        ntst = 200
-        mesh_tol = 0
-        settings = {{ corrector = "ipopt" }}
-        [analysis.params]
-        mu = -0.5
-    """
+    keys = ["periodic = true", "ntst = 200", "mesh_tol = 0", 'settings = { corrector = "ipopt" }']
+    text = continuation_problem(
+        user_model("hopf"), "cycles", "mu", (-1.0, 1.0), *keys, "params = { mu = -0.5 }"
+    )
     build = Probe("flutter_casadi.core.interrupt:interruptible", tmp_path / "build")
     out = tmp_path / "out"
     run = runs(tmp_path, ["run", problem(tmp_path, text), "-o", out], (build,))
@@ -339,17 +314,8 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-STUDY = f"""
-    model = "{user_model("hopf")}"
-    [[analysis]]
-    id = "eq"
-    kind = "continuation"
-    param = "mu"
-    range = [-1.0, 1.0]
-    settings = {{ ds = 5e-3, ds_max = 5e-3, max_steps = 5000 }}
-    [analysis.params]
-    mu = -0.5
-"""
+JOB_STEPS = "settings = { ds = 5e-3, ds_max = 5e-3, max_steps = 5000 }"  # a job of about a second
+STUDY = continuation_problem(user_model("hopf"), "eq", "mu", (-1.0, 1.0), JOB_STEPS, "params = { mu = -0.5 }")
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="finds the workers through /proc")

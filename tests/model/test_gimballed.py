@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
-from support import PROBLEMS
+from support import PROBLEMS, continuation_problem
 
 from flutter_casadi import linear
 from flutter_casadi.core.continuation import Settings
@@ -443,10 +443,7 @@ def test_orbit_bounds_key_checked(tmp_path, line, message):
     from flutter_casadi.studies.problem_file import load_problem_file
 
     path = tmp_path / "bad.toml"
-    path.write_text(
-        f'model = "gimballed-freeplay"\n[[analysis]]\nid = "a"\nkind = "continuation"\nparam = "K_p"\n'
-        f"range = [0.1, 1.0]\n{line}\n"
-    )
+    path.write_text(continuation_problem("gimballed-freeplay", "a", "K_p", (0.1, 1.0), line))
     with pytest.raises(InputError, match=message.replace("{", r"\{").replace("}", r"\}")) as error:
         load_problem_file(path)
     assert "\n" not in str(error.value)

@@ -4,12 +4,11 @@ that redo only what is missing, failures recorded without stopping the others, a
 from __future__ import annotations
 
 import json
-import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
-from support import assert_one_line_error, bautin_folds_problem
+from support import assert_one_line_error, bautin_folds_problem, continuation_problem
 
 from flutter_casadi import linear, load_model
 from flutter_casadi.errors import InputError
@@ -19,17 +18,9 @@ from flutter_casadi.studies.grid import StudyResults, load_study, run_study_jobs
 
 K_PSI = [0.2, 0.3, 0.5]  # one, two and no Hopf points on the trivial branch in K_theta over [0, 0.5]
 
-PROBLEM = """
-title = "basic: equilibria in K_theta"
-model = "basic"
-
-[[analysis]]
-id = "eq"
-kind = "continuation"
-param = "K_theta"
-range = [0.0, 0.5]
-switch = false
-"""
+PROBLEM = 'title = "basic: equilibria in K_theta"\n' + continuation_problem(
+    "basic", "eq", "K_theta", (0.0, 0.5), "switch = false"
+)
 
 SHIFTED = '''
 from flutter_casadi import Model
@@ -150,15 +141,7 @@ def test_restart_runs_only_the_missing_jobs(problem, tmp_path, monkeypatch):
 def test_a_failing_job_is_recorded_and_the_others_complete(tmp_path):
     (tmp_path / "shifted.py").write_text(SHIFTED)
     (tmp_path / "shifted.toml").write_text(
-        textwrap.dedent("""
-        model = "shifted.py:shifted"
-        [[analysis]]
-        id = "eq"
-        kind = "continuation"
-        param = "mu"
-        range = [0.5, 2.0]
-        start = [1.0]
-        """)
+        continuation_problem("shifted.py:shifted", "eq", "mu", (0.5, 2.0), "start = [1.0]")
     )
     study = load_study(tmp_path / "shifted.toml", {"c": [0.0, -5.0, 0.5]}, tmp_path / "out")
     results = study.run(executor="process", workers=2)

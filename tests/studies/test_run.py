@@ -7,21 +7,21 @@ import textwrap
 
 import numpy as np
 import pytest
-from support import MODELS, assert_one_line_error, bautin_folds_problem
+from support import (
+    MODELS,
+    assert_one_line_error,
+    bautin_folds_problem,
+    continuation_analysis,
+    continuation_problem,
+    user_model,
+)
 
 from flutter_casadi.errors import InputError
 from flutter_casadi.studies import io
 from flutter_casadi.studies.problem_file import load_problem_file
 
-FOLD = f"{MODELS / 'normal_forms.py'}:fold"
-HOPF = f"{MODELS / 'normal_forms.py'}:hopf"
-HOPF_EQUILIBRIA = f"""
-        model = "{HOPF}"
-        [[analysis]]
-        id = "eq"
-        kind = "continuation"
-        param = "mu"
-"""  # a continuation analysis of the Hopf normal form, its range and options to follow
+FOLD = user_model("fold")
+HOPF = user_model("hopf")
 
 STUDY = f"""
 title = "fold and Hopf normal forms"
@@ -167,7 +167,7 @@ def test_degrees_and_user_model_beside_the_file(tmp_path):
 HEAD = "model = 'basic'\n"
 MODES = "[[analysis]]\nid = 'a'\nkind = 'modes'\n"
 SWEEP = "[[analysis]]\nid = 'a'\nkind = 'sweep'\nparam = 'K_theta'\n"
-CONTINUATION = "[[analysis]]\nid = 'a'\nkind = 'continuation'\nparam = 'K_theta'\nrange = [0, 1]\n"
+CONTINUATION = continuation_analysis("a", "K_theta", (0, 1))
 CURVE = "[[analysis]]\nid = 'c'\nkind = 'curve'\nsource = 'a'\nsecond = 'K_psi'\nsecond_range = [0, 1]\n"
 MAP = "[[analysis]]\nid = 'm'\nkind = 'map'\nx = 'K_theta'\nx_range = [0, 1]\ny = 'K_psi'\ny_range = [0, 1]\n"
 BAD = [
@@ -214,26 +214,9 @@ def test_bad_problem_files_are_one_line(cli, tmp_path, text, fragment):
 
 
 def test_failed_start_keeps_earlier_analyses(cli, tmp_path):
-    path = write(
-        tmp_path,
-        f"""
-        model = "{FOLD}"
-        [[analysis]]
-        id = "good"
-        kind = "continuation"
-        param = "mu"
-        range = [-1, 2]
-        start = [1.0]
-        [[analysis]]
-        id = "bad"
-        kind = "continuation"
-        param = "mu"
-        range = [-1, 2]
-        start = [1.0]
-        [analysis.params]
-        mu = -0.5
-        """,
-    )
+    good = continuation_problem(FOLD, "good", "mu", (-1, 2), "start = [1.0]")
+    bad = continuation_analysis("bad", "mu", (-1, 2), "start = [1.0]", "params = { mu = -0.5 }")
+    path = write(tmp_path, good + bad)
     run = cli("run", path, "-o", tmp_path / "out")
     assert_one_line_error(run, "no equilibrium found")
     summary, arrays = io.read_results(tmp_path / "out")
@@ -374,9 +357,8 @@ def test_curve_within_picks_points_by_their_first_parameter(tmp_path, within, n_
 
     path = write(
         tmp_path,
-        HOPF_EQUILIBRIA
+        continuation_problem(HOPF, "eq", "mu", (-1.0, 1.0))
         + f"""
-        range = [-1.0, 1.0]
         [[analysis]]
         id = "hb"
         kind = "curve"
@@ -436,15 +418,11 @@ def test_monodromy_checks_the_cycles_and_classification_repeats_a_simulation(cli
     """Hopf normal form: at mu = 0.25 the cycle's integrated multipliers are 1 and exp(-2 mu T) as the
     collocation's; the simulation repeated over mu settles on the cycle (period 1, exponent 0) for
     mu > 0 and spirals in (exponent mu) for mu < 0."""
+    cycles = ["params = {mu = -0.25}", "periodic = true", "marks = [0.25]", "monodromy = true"]
     problem = write(
         tmp_path,
-        HOPF_EQUILIBRIA
+        continuation_problem(HOPF, "eq", "mu", (-0.5, 0.5), *cycles)
         + """
-        range = [-0.5, 0.5]
-        params = {mu = -0.25}
-        periodic = true
-        marks = [0.25]
-        monodromy = true
         [[analysis]]
         id = "run"
         kind = "simulate"
