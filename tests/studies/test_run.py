@@ -138,25 +138,10 @@ def test_degrees_and_user_model_beside_the_file(tmp_path):
         "def build():\n"
         "    return Model('m', ['x'], {'mu': 0.0, 'delta': 0.0}, lambda y, p: [p['mu'] - y[0]])\n"
     )
-    problem = load_problem_file(
-        write(
-            tmp_path,
-            """
-        model = "m.py:build"
-        [params]
-        delta_deg = 0.1
-        [[analysis]]
-        id = "eq"
-        kind = "continuation"
-        param = "mu"
-        range = [-1, 1]
-        start = [[0.0], [0.5]]
-        [[panel]]
-        analysis = "eq"
-        deadband = true
-        """,
-        )
-    )
+    head = 'model = "m.py:build"\n[params]\ndelta_deg = 0.1\n'
+    panel = ["[[panel]]", 'analysis = "eq"', "deadband = true"]
+    eq = continuation_analysis("eq", "mu", (-1, 1), "start = [[0.0], [0.5]]", *panel)
+    problem = load_problem_file(write(tmp_path, head + eq))
     assert problem.params == {"delta": pytest.approx(np.deg2rad(0.1))}
     assert problem.analyses[0].options["start"] == [[0.0], [0.5]]
     assert problem.panels[0]["plot"] == "bifurcation" and problem.panels[0]["deadband"] == pytest.approx(
