@@ -4,13 +4,14 @@ tests/data/models, the result of a ``flutter-track`` run and the one-line error 
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from flutter_casadi import Model
+from flutter_casadi import Model, load_model
 from flutter_casadi.periodic import PeriodicProblem
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,6 +25,17 @@ REFERENCE_LCO = DATA / "basic-freeplay-lco-kpsi0.3.csv"
 def user_model(function: str) -> str:
     """The CLI name of a normal-form user model, ``tests/data/models/normal_forms.py:FUNCTION``."""
     return f"{MODELS / 'normal_forms.py'}:{function}"
+
+
+def model_fixture(name: str) -> Callable[[], Model]:
+    """A module-scoped fixture ``model``, the built-in model ``name`` built once for the test module
+    that assigns it (``model = model_fixture("basic")``)."""
+
+    @pytest.fixture(scope="module", name="model")
+    def built() -> Model:
+        return load_model(name)
+
+    return built
 
 
 def continue_command(

@@ -6,10 +6,11 @@ import casadi as ca
 import matplotlib
 import numpy as np
 import pytest
+from support import model_fixture
 
 from flutter_casadi import linear
 from flutter_casadi.errors import InputError
-from flutter_casadi.model.library.basic import aerodynamic_integrals, basic
+from flutter_casadi.model.library.basic import aerodynamic_integrals
 from flutter_casadi.model.ode import second_order
 
 matplotlib.use("Agg")
@@ -20,10 +21,7 @@ HB1, OMEGA1 = 0.0922022521, 14.568737
 HB2, OMEGA2 = 0.2761061302, 26.996889
 HB_KPSI02, OMEGA_KPSI02 = 0.3182342685, 23.796441
 
-
-@pytest.fixture(scope="module")
-def model():
-    return basic()
+model = model_fixture("basic")
 
 
 @pytest.fixture(scope="module")

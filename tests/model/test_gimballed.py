@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
-from support import PROBLEMS, continuation_problem
+from support import PROBLEMS, continuation_problem, model_fixture
 
 from flutter_casadi import linear
 from flutter_casadi.core.continuation import Settings
@@ -78,10 +78,7 @@ FREEPLAY = {
 }  # e/d: sigma, BP, HB0
 BP_LINEAR, HB0_LINEAR = 0.031863, 0.397454
 
-
-@pytest.fixture(scope="module")
-def model():
-    return gimballed()
+model = model_fixture("gimballed")
 
 
 @pytest.fixture(scope="module")
