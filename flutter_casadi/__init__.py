@@ -5,8 +5,9 @@ use, so that ``import flutter_casadi`` (and the command line's ``--help``) costs
 package reads one way, each layer using only those before it:
 
     model        Model, second_order, the restoring laws, the built-in models, load_model
-    core         the residual-problem protocol, the one continuation engine, Newton and sparse LU,
-                 Branch and its StopReason, compiled evaluation, code generation, interrupts
+    core         the residual-problem protocol, the one continuation engine (and the part every
+                 two-parameter curve shares), Newton and sparse LU, Branch and its StopReason,
+                 compiled evaluation, code generation, interrupts
     linear       modes, sweeps (root loci) and stability maps of an equilibrium
     simulation   time simulation, Poincare sections, Lyapunov exponents, monodromy matrices
     equilibria   equilibria, their LP/BP/HB defining systems, normal forms, switching, two-parameter curves
