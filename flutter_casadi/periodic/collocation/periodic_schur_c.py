@@ -1,5 +1,5 @@
 """The periodic Schur iteration of :mod:`.floquet` in C: the same algorithm, step for step, compiled
-once per machine (:func:`flutter_casadi.core.codegen.compiled_library`) and called through ctypes.
+once per machine (:func:`flutter_casadi.core.codegen.loaded_library`) and called through ctypes.
 
 The Python implementation spends milliseconds per orbit in interpreter overhead on products of
 twenty-odd 2 x 2 or 4 x 4 factors; in C the same arithmetic takes microseconds. The results agree
@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import ctypes
 from functools import cache
-
-import numpy as np
 
 from ...core import codegen
 
@@ -435,6 +433,17 @@ void condition_numbers(const double *F, int K, int n, double *cond) {
   }
 }
 
+/* X = M X for n x n matrices (row-major), through the n x n scratch T. */
+static void multiply_into(const double *M, double *X, int n, double *T) {
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      double t = 0.0;
+      for (int l = 0; l < n; ++l) t += M[i * n + l] * X[l * n + j];
+      T[i * n + j] = t;
+    }
+  memcpy(X, T, sizeof(double) * n * n);
+}
+
 /* Consecutive factors F (K x n x n) multiplied while the product of their condition numbers stays
  * within bound (floquet.group_factors): the groups into G, their number returned; P = their product. */
 int group_factors(const double *F, const double *cond, int K, int n, double bound, double *G, double *P) {
@@ -445,13 +454,7 @@ int group_factors(const double *F, const double *cond, int K, int n, double boun
   for (int k = 1; k < K; ++k) {
     const double *M = F + (long)k * nn;
     if (c * cond[k] <= bound) {
-      for (int i = 0; i < n; ++i)
-        for (int j = 0; j < n; ++j) {
-          double t = 0.0;
-          for (int l = 0; l < n; ++l) t += M[i * n + l] * current[l * n + j];
-          T[i * n + j] = t;
-        }
-      memcpy(current, T, sizeof(double) * nn);
+      multiply_into(M, current, n, T);
       c *= cond[k];
     } else {
       current = G + (long)(++groups) * nn;
@@ -461,16 +464,7 @@ int group_factors(const double *F, const double *cond, int K, int n, double boun
   }
   groups += 1;
   memcpy(P, G, sizeof(double) * nn);
-  for (int g = 1; g < groups; ++g) {
-    const double *M = G + (long)g * nn;
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) {
-        double t = 0.0;
-        for (int l = 0; l < n; ++l) t += M[i * n + l] * P[l * n + j];
-        T[i * n + j] = t;
-      }
-    memcpy(P, T, sizeof(double) * nn);
-  }
+  for (int g = 1; g < groups; ++g) multiply_into(G + (long)g * nn, P, n, T);
   return groups;
 }
 """
@@ -482,19 +476,11 @@ MAX_BLOCK = 8192  # MAXW above: entries of an interval Jacobian
 @cache
 def library() -> ctypes.CDLL | None:
     """The compiled library (built once per machine, cached), or ``None`` (no compiler, C disabled)."""
-    path = codegen.compiled_library(SOURCE, "periodic_schur")
-    if path is None:
-        return None
-    lib = ctypes.CDLL(str(path))
-    doubles = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
-    i = ctypes.c_int
+    i, doubles = ctypes.c_int, codegen.C_DOUBLES
     signatures = {
         "periodic_schur_eigenvalues": ([doubles, i, i, i, doubles, doubles], i),
         "group_factors": ([doubles, doubles, i, i, ctypes.c_double, doubles, doubles], i),
         "condition_numbers": ([doubles, i, i, doubles], None),
         "transfer_matrices": ([doubles, i, i, i, i, doubles], i),
     }
-    for name, (argtypes, restype) in signatures.items():
-        function = getattr(lib, name)
-        function.argtypes, function.restype = argtypes, restype
-    return lib
+    return codegen.loaded_library(SOURCE, "periodic_schur", signatures)
