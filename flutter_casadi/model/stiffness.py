@@ -9,7 +9,14 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["linear", "atan_freeplay", "bilinear_freeplay", "polynomial", "atan_freeplay_slope_at_zero"]
+__all__ = [
+    "linear",
+    "atan_freeplay",
+    "bilinear_freeplay",
+    "bilinear_freeplay_piece",
+    "polynomial",
+    "atan_freeplay_slope_at_zero",
+]
 
 
 def _lib(*args):
@@ -62,6 +69,18 @@ def bilinear_freeplay(alpha, K, delta):
             alpha > delta, K * (alpha - delta), ca.if_else(alpha < -delta, K * (alpha + delta), 0 * alpha)
         )
     return np.where(np.abs(alpha) <= delta, 0.0, K * (alpha - delta * np.sign(alpha)))
+
+
+def bilinear_freeplay_piece(alpha, K, delta, side: int):
+    """One affine piece of :func:`bilinear_freeplay`: ``K (alpha - side d)`` for ``side = +1``
+    (``alpha >= d``) or ``-1`` (``alpha <= -d``), ``0`` for ``side = 0`` (inside the deadband).
+
+    The region vector fields of a piecewise-smooth model (:mod:`flutter_casadi.model.piecewise`)
+    are built from these, each smooth (affine) on its own.
+    """
+    if side not in (-1, 0, 1):
+        raise ValueError("side must be -1 (below the deadband), 0 (inside) or +1 (above)")
+    return K * (alpha - side * delta) if side else 0 * alpha
 
 
 def polynomial(alpha, coefficients):

@@ -16,13 +16,14 @@ arctangent deadband of paper Eq. 13 (:func:`flutter_casadi.model.stiffness.atan_
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import casadi as ca
 import numpy as np
 
 from ..ode import Model, second_order
-from ..stiffness import atan_freeplay
+from ..piecewise import PiecewiseModel, deadband_model
+from ..stiffness import atan_freeplay, bilinear_freeplay_piece
 
 DATUM = {
     "R": 0.152,
@@ -40,6 +41,7 @@ DATUM = {
     "rho": 1.225,
     "cl_alpha": 2 * np.pi,
 }
+Freeplay = Callable[[ca.SX, ca.SX, Mapping[str, ca.SX]], ca.SX]  # (alpha, K, p) -> moment
 FREEPLAY_DATUM = {"delta": np.deg2rad(0.1), "eps_ratio": 1e-4}
 
 UNITS = {
@@ -95,7 +97,15 @@ def whirl_labels(eigenvalues, vectors, params=None) -> list[str]:
     ]
 
 
-def _build(name: str, freeplay: bool, damping_integral: str) -> Model:
+def _build(
+    name: str,
+    damping_integral: str,
+    freeplay: Freeplay | None = None,
+    freeplay_params: Mapping[str, float] | None = None,
+    kind: str = "linear",
+) -> Model:
+    """The basic model; ``freeplay(theta, K_theta, p)`` (if given) replaces ``K_theta theta`` and
+    ``freeplay_params`` are its parameters' datum values."""
     if damping_integral not in ("paper", "textbook"):
         raise ValueError("damping_integral must be 'paper' (A1') or 'textbook' (A1)")
 
@@ -115,18 +125,16 @@ def _build(name: str, freeplay: bool, damping_integral: str) -> Model:
     def stiffness(p):
         c = aerodynamic_integrals(p)
         q, a = c["q"], p["a"]
-        k_theta = 0 if freeplay else p["K_theta"]
+        k_theta = 0 if freeplay is not None else p["K_theta"]
         return ca.vertcat(
             ca.horzcat(k_theta - q * a * c["A1p"], q * c["A2p"]),
             ca.horzcat(-q * c["A2p"], p["K_psi"] - q * a * c["A1p"]),
         )
 
     def restoring(x, v, p):
-        eps = p["eps_ratio"] * p["delta"]
-        return ca.vertcat(atan_freeplay(x[0], p["K_theta"], p["delta"], eps), 0)
+        return ca.vertcat(freeplay(x[0], p["K_theta"], p), 0)
 
-    params = {**DATUM, **(FREEPLAY_DATUM if freeplay else {})}
-    kind = "arctangent freeplay in pitch (delta, eps_ratio)" if freeplay else "linear"
+    params = {**DATUM, **(freeplay_params or {})}
     return second_order(
         name,
         ["theta", "psi"],
@@ -134,7 +142,7 @@ def _build(name: str, freeplay: bool, damping_integral: str) -> Model:
         mass,
         damping,
         stiffness,
-        restoring if freeplay else None,
+        restoring if freeplay is not None else None,
         description=f"2-DoF propeller whirl flutter (Reed/Bielawa), {kind}",
         units=UNITS,
         mode_labels=whirl_labels,
@@ -143,9 +151,31 @@ def _build(name: str, freeplay: bool, damping_integral: str) -> Model:
 
 def basic(damping_integral: str = "paper") -> Model:
     """The linear basic model. ``damping_integral='textbook'`` uses A1 instead of A1' in the damping."""
-    return _build("basic", freeplay=False, damping_integral=damping_integral)
+    return _build("basic", damping_integral)
 
 
 def basic_freeplay(damping_integral: str = "paper") -> Model:
     """The basic model with arctangent freeplay in pitch: parameters ``delta`` (rad), ``eps_ratio``."""
-    return _build("basic-freeplay", freeplay=True, damping_integral=damping_integral)
+    kind = "arctangent freeplay in pitch (delta, eps_ratio)"
+    return _build("basic-freeplay", damping_integral, atan_pitch_freeplay, FREEPLAY_DATUM, kind)
+
+
+def atan_pitch_freeplay(theta: ca.SX, K: ca.SX, p: Mapping[str, ca.SX]) -> ca.SX:
+    """Paper Eq. 13 on pitch: ``atan_freeplay(theta, K, delta, eps_ratio delta)``."""
+    return atan_freeplay(theta, K, p["delta"], p["eps_ratio"] * p["delta"])
+
+
+def basic_deadband(damping_integral: str = "paper") -> PiecewiseModel:
+    """The basic model with a true (bilinear) freeplay in pitch, parameter ``delta`` (rad): regions
+    ``below``, ``inside``, ``above`` of :func:`~flutter_casadi.model.piecewise.deadband_model`."""
+
+    def region(side: int) -> Model:
+        def piece(theta, K, p):
+            return bilinear_freeplay_piece(theta, K, p["delta"], side)
+
+        datum = {"delta": FREEPLAY_DATUM["delta"]}
+        return _build("basic-deadband", damping_integral, piece, datum, "true freeplay in pitch (delta)")
+
+    return deadband_model(
+        "basic-deadband", region, "theta", "delta", "2-DoF propeller whirl flutter, true freeplay in pitch"
+    )

@@ -26,14 +26,15 @@ rotation sense, with the same eigenvalues.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import cache
 
 import casadi as ca
 import numpy as np
 
 from ..ode import Model
-from ..stiffness import atan_freeplay
+from ..piecewise import PiecewiseModel, deadband_model
+from ..stiffness import atan_freeplay, bilinear_freeplay_piece
 
 KNOT = 1852 / 3600  # m/s
 DOFS = ("b1C", "b1S", "z1C", "z1S", "b0", "z0", "q1", "q2", "p")
@@ -178,23 +179,28 @@ def _solve_mass(M: ca.SX, f: ca.SX) -> ca.SX:
     return ca.vertcat(Df - ca.mtimes(DB, wing), wing)
 
 
-def _build(name: str, freeplay: bool) -> Model:
+def _build(
+    name: str,
+    freeplay: Callable[[ca.SX, ca.SX, Mapping[str, ca.SX]], ca.SX] | None = None,
+    freeplay_params: Mapping[str, float] | None = None,
+    kind: str = "linear",
+) -> Model:
+    """The gimballed model; ``freeplay(p, 3.595 K_p, params)`` (if given) replaces the structural
+    torsion moment ``3.595 K_p p``, with ``freeplay_params`` its parameters' datum values."""
     n, ip = len(DOFS), DOFS.index("p")
 
     def rhs(y: ca.SX, p: Mapping[str, ca.SX]) -> ca.SX:
         x, v = y[:n], y[n:]
-        mats = {k: _matrix(rows) for k, rows in _entries(p, freeplay).items()}
+        mats = {k: _matrix(rows) for k, rows in _entries(p, freeplay is not None).items()}
         force = ca.mtimes(mats["C"], v) + ca.mtimes(mats["K"], x)
-        if freeplay:  # R: the structural torsion moment, in the p row only
-            kt = WING_STIFFNESS["p"] * p["K_p"]
-            force[ip] += atan_freeplay(x[ip], kt, p["delta"], p["eps_ratio"] * p["delta"])
+        if freeplay is not None:  # R: the structural torsion moment, in the p row only
+            force[ip] += freeplay(x[ip], WING_STIFFNESS["p"] * p["K_p"], p)
         return ca.vertcat(v, -_solve_mass(mats["M"], force))
 
-    kind = "arctangent freeplay in wing torsion p (delta, eps_ratio)" if freeplay else "linear"
     return Model(
         name=name,
         states=[*DOFS, *(f"{d}_dot" for d in DOFS)],
-        params={**DATUM, **(FREEPLAY_DATUM if freeplay else {})},
+        params={**DATUM, **(freeplay_params or {})},
         rhs=rhs,
         description=f"9-DoF gimballed proprotor on a cantilever wing (Johnson), {kind}; {STATUS}",
         units=UNITS,
@@ -204,12 +210,33 @@ def _build(name: str, freeplay: bool) -> Model:
 
 def gimballed() -> Model:
     """The linear gimballed-hub model (time: rotor azimuth psi; eigenvalues per rev)."""
-    return _build("gimballed", freeplay=False)
+    return _build("gimballed")
 
 
 def gimballed_freeplay() -> Model:
     """The gimballed model with arctangent freeplay in wing torsion; adds ``delta`` (rad), ``eps_ratio``."""
-    return _build("gimballed-freeplay", freeplay=True)
+
+    def law(alpha, K, p):
+        return atan_freeplay(alpha, K, p["delta"], p["eps_ratio"] * p["delta"])
+
+    kind = "arctangent freeplay in wing torsion p (delta, eps_ratio)"
+    return _build("gimballed-freeplay", law, FREEPLAY_DATUM, kind)
+
+
+def gimballed_deadband() -> PiecewiseModel:
+    """The gimballed model with a true (bilinear) freeplay in wing torsion ``p``, parameter ``delta``
+    (rad): regions ``below``, ``inside``, ``above`` of
+    :func:`~flutter_casadi.model.piecewise.deadband_model`."""
+
+    def region(side: int) -> Model:
+        def piece(alpha, K, p):
+            return bilinear_freeplay_piece(alpha, K, p["delta"], side)
+
+        datum = {"delta": FREEPLAY_DATUM["delta"]}
+        return _build("gimballed-deadband", piece, datum, "true freeplay in wing torsion p (delta)")
+
+    description = "gimballed proprotor on a cantilever wing, true freeplay in wing torsion"
+    return deadband_model("gimballed-deadband", region, "p", "delta", description)
 
 
 @cache
