@@ -160,6 +160,9 @@ class PiecewiseModel:
         return self.region(region).model(y, p)
 
 
+DEADBAND_REGIONS = {-1: "below", 0: "inside", +1: "above"}  # the regions of a deadband by side
+
+
 def deadband_model(
     name: str, build: Callable[[int], Model], state: str, half_width: str = "delta", description: str = ""
 ) -> PiecewiseModel:
@@ -171,9 +174,6 @@ def deadband_model(
         SwitchingSurface("upper", state, half_width, +1),
         SwitchingSurface("lower", state, half_width, -1),
     )
-    regions = (
-        Region("below", build(-1), {"upper": -1, "lower": -1}),
-        Region("inside", build(0), {"upper": -1, "lower": +1}),
-        Region("above", build(+1), {"upper": +1, "lower": +1}),
-    )
+    signs = {-1: {"upper": -1, "lower": -1}, 0: {"upper": -1, "lower": +1}, +1: {"upper": +1, "lower": +1}}
+    regions = tuple(Region(DEADBAND_REGIONS[side], build(side), signs[side]) for side in (-1, 0, 1))
     return PiecewiseModel(name, regions, surfaces, description)

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from ..ode import Model, second_order
-from ..piecewise import PiecewiseModel, deadband_model
+from ..piecewise import DEADBAND_REGIONS, PiecewiseModel, deadband_model
 from ..stiffness import atan_freeplay, bilinear_freeplay_piece
 
 DATUM = {
@@ -173,8 +173,8 @@ def basic_deadband(damping_integral: str = "paper") -> PiecewiseModel:
         def piece(theta, K, p):
             return bilinear_freeplay_piece(theta, K, p["delta"], side)
 
-        datum = {"delta": FREEPLAY_DATUM["delta"]}
-        return _build("basic-deadband", damping_integral, piece, datum, "true freeplay in pitch (delta)")
+        datum, kind = {"delta": FREEPLAY_DATUM["delta"]}, "true freeplay in pitch (delta)"
+        return _build(f"basic-deadband-{DEADBAND_REGIONS[side]}", damping_integral, piece, datum, kind)
 
     return deadband_model(
         "basic-deadband", region, "theta", "delta", "2-DoF propeller whirl flutter, true freeplay in pitch"

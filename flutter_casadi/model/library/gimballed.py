@@ -33,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 from ..ode import Model
-from ..piecewise import PiecewiseModel, deadband_model
+from ..piecewise import DEADBAND_REGIONS, PiecewiseModel, deadband_model
 from ..stiffness import atan_freeplay, bilinear_freeplay_piece
 
 KNOT = 1852 / 3600  # m/s
@@ -232,8 +232,8 @@ def gimballed_deadband() -> PiecewiseModel:
         def piece(alpha, K, p):
             return bilinear_freeplay_piece(alpha, K, p["delta"], side)
 
-        datum = {"delta": FREEPLAY_DATUM["delta"]}
-        return _build("gimballed-deadband", piece, datum, "true freeplay in wing torsion p (delta)")
+        datum, kind = {"delta": FREEPLAY_DATUM["delta"]}, "true freeplay in wing torsion p (delta)"
+        return _build(f"gimballed-deadband-{DEADBAND_REGIONS[side]}", piece, datum, kind)
 
     description = "gimballed proprotor on a cantilever wing, true freeplay in wing torsion"
     return deadband_model("gimballed-deadband", region, "p", "delta", description)
