@@ -8,8 +8,9 @@ periodic orbits, two-parameter curves of bifurcations). Each :class:`Point` carr
 
     EP end point, LP fold, BP branch point, HB Hopf, UZ user point;
     on cycles LPC fold of cycles, PD period doubling, NS torus, BPC branch point of cycles;
-    HOM long-period orbit; on two-parameter curves BT, CP, GH, ZH, HH, and on torus (NS) curves
-    the strong resonances R1 .. R4 (1:1 .. 1:4).
+    HOM long-period orbit; GR grazing (a piecewise orbit touching a switching surface);
+    on two-parameter curves BT, CP, GH, ZH, HH, and on torus (NS) curves the strong resonances
+    R1 .. R4 (1:1 .. 1:4).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 
 SPECIAL_TYPES = (
-    "EP", "LP", "BP", "HB", "UZ", "LPC", "PD", "NS", "BPC", "HOM",
+    "EP", "LP", "BP", "HB", "UZ", "LPC", "PD", "NS", "BPC", "HOM", "GR",
     "BT", "CP", "GH", "ZH", "HH", "R1", "R2", "R3", "R4",
 )  # fmt: skip
 

@@ -21,10 +21,16 @@ from scipy.integrate import solve_ivp
 from ..errors import ConvergenceError
 from .piecewise import EventDrivenSimulator, PiecewiseOrbit
 
+CONTINUITY_TOLERANCE = 1e-10  # relative jump of the field below which it is continuous (S = I)
+
 
 def saltation_matrix(f_before: np.ndarray, f_after: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """``S = I + (f+ - f-) n^T / (n^T f-)``; :class:`ConvergenceError` at a grazing (``n^T f- = 0``)."""
+    """``S = I + (f+ - f-) n^T / (n^T f-)``: ``I`` where the field is continuous (``|f+ - f-|`` at
+    rounding level, grazing included); :class:`ConvergenceError` at a grazing (``n^T f- = 0``) of a
+    discontinuous field."""
     f_before, f_after, normal = (np.asarray(v, dtype=float) for v in (f_before, f_after, normal))
+    if np.linalg.norm(f_after - f_before) <= CONTINUITY_TOLERANCE * np.linalg.norm(f_before):
+        return np.eye(f_before.size)
     rate = float(normal @ f_before)
     if rate == 0.0 or abs(rate) <= 1e-14 * np.linalg.norm(normal) * np.linalg.norm(f_before):
         raise ConvergenceError("saltation matrix at a grazing crossing: n^T f = 0")
