@@ -4,14 +4,18 @@ The public API is the names below (``docs/api.md`` has each one's contract); the
 use, so that ``import flutter_casadi`` (and the command line's ``--help``) costs nothing. The
 package reads one way, each layer using only those before it:
 
-    model        Model, second_order, the restoring laws, the built-in models, load_model
+    model        Model, second_order, the restoring laws, the built-in models, load_model,
+                 piecewise-smooth models (regions and switching surfaces: a true deadband)
     core         the residual-problem protocol, the one continuation engine, Newton and sparse LU,
                  Branch and its StopReason, compiled evaluation, code generation, interrupts
     linear       modes, sweeps (root loci) and stability maps of an equilibrium
-    simulation   time simulation, Poincare sections, Lyapunov exponents, monodromy matrices
-    equilibria   equilibria, their LP/BP/HB defining systems, normal forms, switching, two-parameter curves
+    simulation   time simulation, Poincare sections, Lyapunov exponents, monodromy matrices;
+                 event-driven simulation of piecewise models, saltation matrices
+    equilibria   equilibria, their LP/BP/HB defining systems, normal forms, switching, two-parameter
+                 curves; closed-form equilibria of piecewise-affine models, boundary equilibria
     periodic     collocation (scheme, mesh, numeric assembly, Floquet), LPC/PD/NS/BPC systems,
-                 families of cycles, switching, curves of cycles, long-period (homoclinic) orbits
+                 families of cycles, switching, curves of cycles, long-period (homoclinic) orbits,
+                 segmented (hybrid) orbits of piecewise models with their grazings
     plot         figures in the paper's conventions
     studies      problem files (schema, reading, running), parameter grids, results on disk, reports
     cli          the ``flutter-track`` command line
@@ -28,6 +32,7 @@ _EXPORTS = {
     "ModelError": "errors",
     "second_order": "model.ode",
     "load_model": "model.library",
+    "PiecewiseModel": "model.piecewise",
     # the engine and what it returns
     "ContinuationProblem": "core.problem",
     "Event": "core.problem",
@@ -46,6 +51,8 @@ _EXPORTS = {
     "find_equilibrium": "equilibria.problem",
     "equilibrium_branches": "equilibria.diagram",
     "bifurcation_curve": "equilibria.curves",
+    "piecewise_equilibria": "equilibria.piecewise_affine",
+    "boundary_equilibria": "equilibria.piecewise_affine",
     # periodic orbits
     "Mesh": "periodic.collocation.mesh",
     "PeriodicProblem": "periodic.problem",
@@ -55,6 +62,8 @@ _EXPORTS = {
     "switched_families": "periodic.families",
     "cycle_bifurcation_curve": "periodic.curves",
     "homoclinic_curve": "periodic.homoclinic",
+    "SegmentedOrbitProblem": "periodic.segmented",
+    "continue_segmented": "periodic.segmented_families",
     # linear analysis, simulation
     "modes": "linear.modes",
     "sweep": "linear.sweep",
@@ -65,6 +74,8 @@ _EXPORTS = {
     "classify_motion": "simulation.lyapunov",
     "monodromy": "simulation.monodromy",
     "Monodromy": "simulation.monodromy",
+    "EventDrivenSimulator": "simulation.piecewise",
+    "saltation_monodromy": "simulation.saltation",
     # studies and results
     "load_problem_file": "studies.problem_file",
     "run_problem": "studies.run",

@@ -109,3 +109,20 @@ def hopf_start(model: Model, ntst: int = 60) -> PeriodicProblem:
     k = int(np.argmax(lam.imag))
     assert abs(lam[k].real) < 1e-10  # the Hopf point in closed form
     return PeriodicProblem.from_hopf(model, {"r": r}, "r", x0, vec[:, k], lam[k].imag, 1e-2, ntst)
+
+
+DEADBAND_LCO_PARAMS = {"K_psi": 0.3, "K_theta": 0.15}
+
+
+def deadband_lco():
+    """``(model, simulator, orbit)``: the true-deadband basic model's stable flutter LCO at
+    :data:`DEADBAND_LCO_PARAMS`, simulated past its transient (pitch extremes included)."""
+    from flutter_casadi.model.library.basic import basic_deadband
+    from flutter_casadi.simulation.piecewise import EventDrivenSimulator, periodic_orbit
+
+    model = basic_deadband()
+    sim = EventDrivenSimulator(model, DEADBAND_LCO_PARAMS)
+    orbit = periodic_orbit(
+        model, DEADBAND_LCO_PARAMS, [0.002, 0.0004, 0, 0], transient=20.0, extremes=["theta"], simulator=sim
+    )
+    return model, sim, orbit

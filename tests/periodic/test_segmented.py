@@ -4,11 +4,11 @@ flutter branch with its fold and grazing points; the family past a grazing."""
 
 import numpy as np
 import pytest
+from support import deadband_lco
 
 from flutter_casadi.core.continuation import Settings, arclength_system
 from flutter_casadi.core.newton import newton
 from flutter_casadi.equilibria.piecewise_affine import piecewise_equilibria
-from flutter_casadi.model.library.basic import basic_deadband
 from flutter_casadi.periodic.segmented import Signature
 from flutter_casadi.periodic.segmented_families import (
     continue_segmented,
@@ -26,17 +26,19 @@ LPC_SMOOTH = 0.2804980401  # the established code's fold at e/d = 1e-4 (referenc
 
 
 @pytest.fixture(scope="module")
-def model():
-    return basic_deadband()
+def start_and_model():
+    model, sim, orbit = deadband_lco()
+    return (sim, orbit), model
 
 
 @pytest.fixture(scope="module")
-def start(model):
-    sim = EventDrivenSimulator(model, PARAMS)
-    orbit = periodic_orbit(
-        model, PARAMS, [0.002, 0.0004, 0, 0], transient=20.0, extremes=["theta"], simulator=sim
-    )
-    return sim, orbit
+def start(start_and_model):
+    return start_and_model[0]
+
+
+@pytest.fixture(scope="module")
+def model(start_and_model):
+    return start_and_model[1]
 
 
 def solved(problem):

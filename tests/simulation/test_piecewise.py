@@ -4,25 +4,25 @@ flows of the affine regions (matrix exponentials) and the smooth model's referen
 import numpy as np
 import pytest
 from scipy.linalg import expm
+from support import DEADBAND_LCO_PARAMS as PARAMS
+from support import deadband_lco
 
 from flutter_casadi.equilibria.piecewise_affine import affine_form
-from flutter_casadi.model.library.basic import basic_deadband
-from flutter_casadi.simulation.piecewise import EventDrivenSimulator, periodic_orbit
-
-PARAMS = {"K_psi": 0.3, "K_theta": 0.15}
 
 
 @pytest.fixture(scope="module")
-def model():
-    return basic_deadband()
+def lco():
+    return deadband_lco()
 
 
 @pytest.fixture(scope="module")
-def orbit(model):
-    sim = EventDrivenSimulator(model, PARAMS)
-    return sim, periodic_orbit(
-        model, PARAMS, [0.002, 0.0004, 0, 0], transient=20.0, extremes=["theta"], simulator=sim
-    )
+def model(lco):
+    return lco[0]
+
+
+@pytest.fixture(scope="module")
+def orbit(lco):
+    return lco[1], lco[2]
 
 
 def exact_flow(model, region, y0, t):

@@ -5,10 +5,10 @@ event-located flow and (for the affine deadband regions) matrix exponentials."""
 import numpy as np
 import pytest
 from scipy.linalg import expm
+from support import DEADBAND_LCO_PARAMS, deadband_lco
 
 from flutter_casadi import Model
 from flutter_casadi.equilibria.piecewise_affine import affine_form
-from flutter_casadi.model.library.basic import basic_deadband
 from flutter_casadi.model.piecewise import PiecewiseModel, Region, SwitchingSurface
 from flutter_casadi.simulation.piecewise import EventDrivenSimulator, periodic_orbit
 from flutter_casadi.simulation.saltation import (
@@ -66,15 +66,8 @@ def test_discontinuous_field_multipliers_match_finite_differences():
 
 @pytest.fixture(scope="module")
 def deadband_orbit():
-    model = basic_deadband()
-    params = {"K_psi": 0.3, "K_theta": 0.15}
-    sim = EventDrivenSimulator(model, params)
-    return (
-        model,
-        params,
-        sim,
-        periodic_orbit(model, params, [0.002, 0.0004, 0, 0], transient=20.0, simulator=sim),
-    )
+    model, sim, orbit = deadband_lco()
+    return model, DEADBAND_LCO_PARAMS, sim, orbit
 
 
 def test_deadband_saltation_is_the_identity_and_multipliers_match(deadband_orbit):
