@@ -88,6 +88,28 @@ def writing() -> Iterator[None]:
 
 
 @contextmanager
+def deferred() -> Iterator[None]:
+    """A block in which a first SIGINT or SIGTERM (one the run's handler or Python's Ctrl-C would raise
+    as :class:`KeyboardInterrupt`) is only recorded (:func:`requested`), for the code after it to
+    :func:`check`: a wait inside a library whose locks an exception raised at an arbitrary point
+    would leave held (a process pool's futures). A second signal still exits at once. Outside the
+    main thread the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {signum: signal.getsignal(signum) for signum in SIGNALS}
+    raising = (_first, signal.default_int_handler)
+    try:
+        for signum, handler in previous.items():
+            if handler in raising:
+                signal.signal(signum, _record)
+        yield
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+@contextmanager
 def _routed_to(handler: Callable[[int, object], None]) -> Iterator[None]:
     """Run the block with SIGINT and SIGTERM going to ``handler``, the previous handlers restored after it."""
     previous = {signum: signal.getsignal(signum) for signum in SIGNALS}
@@ -158,6 +180,13 @@ def _first(signum: int, frame) -> None:
         _again(signum, frame)
     _requested = signum
     raise KeyboardInterrupt
+
+
+def _record(signum: int, frame) -> None:
+    global _requested
+    if _requested is not None:
+        _again(signum, frame)
+    _requested = signum
 
 
 def _again(signum: int, frame) -> None:

@@ -30,7 +30,7 @@ import socket
 import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import closing, suppress
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -48,6 +48,7 @@ JOBS = "jobs"
 KINDS = ("continuation", "curve", "unsafe")  # the analyses a study job runs
 EXECUTORS = ("process", "dask", "serial")
 DONE = ("ok", "failed")  # statuses of a complete job directory; "crashed" jobs are redone
+POLL_SECONDS = 0.1  # how often the wait for a process pool's jobs looks for a signal
 START_METHOD = "forkserver"  # process-pool workers start clean, never forked from a threaded parent
 # what the forkserver imports once for every worker (this module loads the numerics only when a job runs)
 PRELOAD = [__name__, f"{__package__}.analyses", f"{__package__}.run"]
@@ -232,12 +233,17 @@ def _processes(jobs: Sequence[Job], workers: int) -> Iterator[tuple[Job, Outcome
     finished = False
     try:
         futures = {pool.submit(execute, job): job for job in jobs}
-        for future in as_completed(futures):
-            try:
-                outcome = future.result()
-            except Exception as exc:  # a worker died (BrokenProcessPool), or the job would not pickle
-                outcome = Outcome("crashed", f"not run: {one_line(exc, typed=True)}")
-            yield futures[future], outcome
+        pending = set(futures)
+        while pending:  # a signal is raised here, between waits, never inside the futures' locks
+            with interrupt.deferred():
+                done, pending = wait(pending, timeout=POLL_SECONDS, return_when=FIRST_COMPLETED)
+            interrupt.check()
+            for future in done:
+                try:
+                    outcome = future.result()
+                except Exception as exc:  # a worker died (BrokenProcessPool), or the job would not pickle
+                    outcome = Outcome("crashed", f"not run: {one_line(exc, typed=True)}")
+                yield futures[future], outcome
         finished = True
     finally:
         if not finished:  # Ctrl-C or a crash: no worker outlives the study
