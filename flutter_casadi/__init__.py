@@ -40,6 +40,7 @@ _EXPORTS = {
     "Settings": "core.continuation",
     "Mark": "core.continuation",
     "continue_branch": "core.continuation",
+    "CurvePlane": "core.curves",
     "Branch": "core.branch",
     "Point": "core.branch",
     "SpecialPoint": "core.branch",

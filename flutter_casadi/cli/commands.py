@@ -191,6 +191,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
         model.state_index(name)
     for name in orbit_bounds:
         model.state_index(name)
+    from ..core.curves import CurvePlane
     from ..studies import io
     from ..studies.analyses import run_continuation, run_curves
     from ..studies.report import format_table, special_point_rows
@@ -210,9 +211,9 @@ def cmd_continue(args: argparse.Namespace) -> int:
         print(f"{model.name}: {what} in {args.param} over [{lo:g}, {hi:g}]")
         print(format_table(special_point_rows(branches, args.param, show)))
         if args.second is not None and not interrupt.stopping(branches):
-            free, ranges = [args.param, args.second], [(lo, hi), tuple(args.second_range)]
+            plane = CurvePlane((args.param, args.second), ((lo, hi), tuple(args.second_range)))
             found = run_curves(
-                model, branches, CURVE_TYPES, free, ranges, progress=show_progress(), first_id=len(branches)
+                model, branches, CURVE_TYPES, plane, progress=show_progress(), first_id=len(branches)
             )
             branches += found
             print(f"\ncurves in ({args.param}, {args.second}) from every located {'/'.join(CURVE_TYPES)}")

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint
 from ..core.continuation import Settings, locate_on_branch
-from ..core.curves import continue_curve
+from ..core.curves import CurvePlane, continue_curve
 from ..core.newton import jacobian_function, newton
 from ..core.problem import ContinuationProblem, Event
 from ..core.scales import check_scale, natural_expression, to_internal, to_natural
@@ -292,19 +292,16 @@ def _without(eigenvalues: np.ndarray, targets: Sequence[complex]) -> np.ndarray:
 def bifurcation_curve(
     model: Model,
     point: SpecialPoint,
-    free: Sequence[str],
-    ranges: Sequence[tuple[float, float]],
-    scales: Sequence[str] = ("linear", "linear"),
+    plane: CurvePlane,
     settings: Settings | None = None,
     progress: bool = False,
-    marks: Sequence[float] = (),
 ) -> Branch:
-    """Continue the HB, LP or (pitchfork) BP ``point`` of a one-parameter branch in ``free``.
+    """Continue the HB, LP or (pitchfork) BP ``point`` of a one-parameter branch in ``plane``.
 
-    ``ranges`` bounds each parameter (natural units); the curve is traced both ways from the point
-    until it leaves a range, closes, or the corrector fails. ``marks`` are values of the second
-    parameter labelled UZ.
+    The curve is traced both ways from the point until it leaves one of the plane's ranges, closes,
+    or the corrector fails; the plane's marks (values of its second parameter) are labelled UZ.
     """
+    free, scales = plane.free, plane.scales
     params = dict(point.params)
     if point.type == "HB":
         problem: _Curve = HopfCurve(
@@ -319,6 +316,4 @@ def bifurcation_curve(
         raise InputError(f"cannot continue a {point.type} point in two parameters (HB, LP or BP)")
     n = model.n_states
     label = f"{point.type} curve" if progress else None
-    return continue_curve(
-        problem, problem.u0, (n, n + 1), free, ranges, scales, settings, marks=marks, progress=label
-    )
+    return continue_curve(problem, problem.u0, (n, n + 1), plane, settings, progress=label)

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint, Stop, StopReason
 from ..core.continuation import Settings, arclength_system, locate_on_branch
-from ..core.curves import continue_curve
+from ..core.curves import CurvePlane, continue_curve
 from ..core.newton import newton
 from ..core.problem import ContinuationProblem, Event
 from ..core.scales import check_scale, to_internal, to_natural
@@ -350,24 +350,22 @@ def cycle_bifurcation_curve(
     model: Model,
     branch: Branch,
     special_point: SpecialPoint,
-    free: Sequence[str],
-    ranges: Sequence[tuple[float, float]],
-    scales: Sequence[str] = ("linear", "linear"),
+    plane: CurvePlane,
     settings: Settings | None = None,
     progress: bool = False,
     adapt_every: int = 0,
-    marks: Sequence[float] = (),
 ) -> Branch:
-    """Continue the located LPC, PD or NS ``special_point`` of the periodic ``branch`` in ``free``.
+    """Continue the located LPC, PD or NS ``special_point`` of the periodic ``branch`` in ``plane``.
 
-    ``q1 = free[0]`` must be the branch's own parameter. ``ranges`` bound each parameter (natural
-    units); the curve is traced both ways from the point until it leaves a range, closes, the
-    corrector fails, or its cycles shrink onto the equilibrium (on an LPC curve a GH special point,
-    extrapolated, ends it there). Points carry ``q1``, ``q2``, ``period``, ``max_NAME``/``min_NAME``
-    per state (and ``angle``, ``theta``, on NS curves), the Floquet multipliers as their spectrum and
+    ``q1``, the plane's first parameter, must be the branch's own. The curve is traced both ways from
+    the point until it leaves one of the plane's ranges, closes, the corrector fails, or its cycles
+    shrink onto the equilibrium (on an LPC curve a GH special point, extrapolated, ends it there).
+    Points carry ``q1``, ``q2``, ``period``, ``max_NAME``/``min_NAME`` per state (and ``angle``,
+    ``theta``, on NS curves), the Floquet multipliers as their spectrum and
     ``info["critical_multiplier_error"]``. ``adapt_every``: steps between mesh adaptations (0: fixed);
-    ``marks``: values of ``free[1]`` labelled UZ (each a point of the curve, corrected onto it).
+    the plane's marks are labelled UZ (each a point of the curve, corrected onto it).
     """
+    free, scales = plane.free, plane.scales
     if special_point.type not in CURVE_KINDS or special_point.u is None:
         raise InputError(
             f"a curve of cycles starts from an LPC, PD or NS point of a periodic branch, "
@@ -382,10 +380,7 @@ def cycle_bifurcation_curve(
     )
     indices = (problem.parameter_index, problem.parameter_index + 1)
     label = f"{special_point.type} curve" if progress else None
-    curve = continue_curve(
-        problem, problem.u0, indices, free, ranges, scales, settings, corrector="newton", marks=marks,
-        progress=label,
-    )  # fmt: skip
+    curve = continue_curve(problem, problem.u0, indices, plane, settings, corrector="newton", progress=label)
     if problem.kind == "LPC":
         for at_start, stop in zip((True, False), curve.stops, strict=True):
             if stop.reason is StopReason.SPECIAL_POINT and curve.n_points >= 3:

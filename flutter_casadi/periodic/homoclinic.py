@@ -14,14 +14,14 @@ the engine are the same.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import casadi as ca
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint
 from ..core.continuation import Settings
-from ..core.curves import continue_curve
+from ..core.curves import CurvePlane, continue_curve
 from ..core.problem import Event
 from ..errors import InputError
 from ..model.ode import Model
@@ -123,36 +123,34 @@ def homoclinic_curve(
     model: Model,
     branch: Branch,
     special_point: SpecialPoint,
-    free: Sequence[str],
-    ranges: Sequence[tuple[float, float]],
-    scales: Sequence[str] = ("linear", "linear"),
+    plane: CurvePlane,
     settings: Settings | None = None,
     progress: bool = False,
     adapt_every: int = 3,
 ) -> Branch:
-    """The homoclinic curve in ``free = (q1, q2)`` through the HOM point of the periodic ``branch``.
+    """The homoclinic curve in ``plane`` through the HOM point of the periodic ``branch``.
 
-    Its long-period orbit is followed at fixed period ``T`` in both parameters
-    (:class:`FixedPeriodProblem`), both ways until the curve
+    Its long-period orbit is followed at fixed period ``T`` in both of the plane's parameters
+    ``(q1, q2)``, ``q1`` the branch's own (:class:`FixedPeriodProblem`), both ways until the curve
     leaves a range or the corrector fails; the parameters approximate the homoclinic curve to
     ``O(exp(-lambda T))``. The curve's kind is ``HOM``; its points carry ``q1``, ``q2``, ``period``
-    and ``max_NAME``/``min_NAME``. Linear scales only; ``adapt_every``: steps between mesh adaptations.
+    and ``max_NAME``/``min_NAME``; the plane's marks are labelled UZ. Linear scales only;
+    ``adapt_every``: steps between mesh adaptations.
     """
     if special_point.type != "HOM" or special_point.u is None:
         raise InputError(f"homoclinic_curve needs a HOM point of a periodic branch, got {special_point.type}")
-    if branch.parameters[0] != free[0]:
+    if branch.parameters[0] != plane.free[0]:
         raise InputError(f"the first free parameter must be the branch's own, {branch.parameters[0]}")
-    if tuple(scales) != ("linear", "linear"):
+    if plane.scales != ("linear", "linear"):
         raise InputError("homoclinic curves are continued on linear scales only")
     point = branch.points[special_point.index]
     mesh = Mesh(point.info["mesh"], point.info["ncol"])
-    problem = FixedPeriodProblem(
-        model, free[0], free[1], special_point.params, mesh, special_point.u, adapt_every
-    )
+    q1, q2 = plane.free
+    problem = FixedPeriodProblem(model, q1, q2, special_point.params, mesh, special_point.u, adapt_every)
     indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
     curve = continue_curve(
-        problem, problem.start, indices, free, ranges, scales, settings, corrector="newton", progress=label
+        problem, problem.start, indices, plane, settings, corrector="newton", progress=label
     )
     curve.kind = "HOM"
     return curve

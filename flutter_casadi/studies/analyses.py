@@ -18,6 +18,7 @@ from .. import linear
 from ..core import interrupt
 from ..core.branch import Branch, SpecialPoint
 from ..core.continuation import Settings
+from ..core.curves import CurvePlane
 from ..core.scales import to_internal
 from ..model.library import load_model
 from ..model.ode import Model
@@ -151,28 +152,26 @@ def run_curves(
     model: Model,
     branches: Sequence[Branch],
     types: Sequence[str],
-    free: Sequence[str],
-    ranges: Sequence[tuple[float, float]],
-    scales: Sequence[str] = ("linear", "linear"),
+    plane: CurvePlane,
     settings: Settings | None = None,
     progress: bool = False,
     first_id: int = 0,
-    marks: Sequence[float] = (),
     within: tuple[float, float] | None = None,
     adapt_every: int = 0,
 ) -> list[Branch]:
-    """Every located special point of ``types`` on ``branches`` continued in the parameters ``free``.
+    """Every located special point of ``types`` on ``branches`` continued in ``plane``.
 
     HB, LP, BP give :func:`~flutter_casadi.equilibria.curves.bifurcation_curve`, LPC, PD and NS
     :func:`~flutter_casadi.periodic.curves.cycle_bifurcation_curve` (an unlocated fold starts from
     the computed orbit beside it, see :func:`_fold_start`) and HOM
     :func:`~flutter_casadi.periodic.homoclinic.homoclinic_curve`.
-    ``within = (LO, HI)`` keeps only the points whose ``free[0]`` lies in it; ``adapt_every``: steps
+    ``within = (LO, HI)`` keeps only the points whose first parameter lies in it; ``adapt_every``: steps
     between mesh adaptations on LPC and HOM curves (0: the point's mesh throughout). Points that lie on a
     curve already computed (a mirrored branch's twin, say) are skipped.
     """
     from ..equilibria.curves import bifurcation_curve
 
+    free = plane.free
     found: list[Branch] = []
     points = [(b, sp) for b in branches for sp in b.special]
     with interrupt.partial():  # a signal between curves keeps those traced
@@ -189,15 +188,13 @@ def run_curves(
                 from ..periodic.curves import cycle_bifurcation_curve
 
                 start = sp if sp.data.get("located") or sp.type != "LPC" else _fold_start(b, sp)
-                curve = cycle_bifurcation_curve(
-                    model, b, start, free, ranges, scales, settings, progress, adapt_every, marks
-                )
+                curve = cycle_bifurcation_curve(model, b, start, plane, settings, progress, adapt_every)
             elif sp.type == "HOM":
                 from ..periodic.homoclinic import homoclinic_curve
 
-                curve = homoclinic_curve(model, b, sp, free, ranges, scales, settings, progress, adapt_every)
+                curve = homoclinic_curve(model, b, sp, plane, settings, progress, adapt_every)
             else:
-                curve = bifurcation_curve(model, sp, free, ranges, scales, settings, progress, marks)
+                curve = bifurcation_curve(model, sp, plane, settings, progress)
             curve.id, curve.parent = first_id + len(found), (b.id, b.special.index(sp))
             found.append(curve)
     return found
@@ -267,17 +264,15 @@ def run_analysis(
     lo, hi = o["range"]
     if analysis.kind == "curve":
         source = problem.analysis(o["source"])
+        free, ranges = (source.options["param"], o["second"]), (o["range"], o["second_range"])
         return run_curves(
             model,
             results[o["source"]],
             o["points"],
-            [source.options["param"], o["second"]],
-            [o["range"], o["second_range"]],
-            o["scales"],
+            CurvePlane(free, ranges, o["scales"], o["marks"]),
             Settings(**o["settings"]) if o["settings"] else None,
             progress,
             first_id,
-            o["marks"],
             o["within"],
             o["adapt_every"],
         )

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flutter_casadi import Model
+from flutter_casadi import CurvePlane, Model
 from flutter_casadi.equilibria.curves import bifurcation_curve
 from flutter_casadi.equilibria.diagram import equilibrium_branches
 from flutter_casadi.equilibria.normal_forms import fold_coefficient, lyapunov_coefficient
@@ -44,7 +44,7 @@ def test_fold_curve_and_cusp():
     (lp, *_) = [
         s for b in equilibrium_branches(m, "a", -2, 2, {"b": 1.0}, start=[1.0, 0]) for s in b.special_of("LP")
     ]
-    curve = bifurcation_curve(m, lp, ["a", "b"], [(-2, 2), (-0.5, 1.5)])
+    curve = bifurcation_curve(m, lp, CurvePlane(["a", "b"], [(-2, 2), (-0.5, 1.5)]))
     a, b = curve.column("a"), curve.column("b")
     assert np.allclose(27 * a**2, 4 * b**3, atol=1e-9)
     assert a.min() < -0.4 and a.max() > 0.4  # both fold branches, through the cusp
@@ -58,7 +58,7 @@ def test_hopf_curve_through_bogdanov_takens():
         "HB"
     )
     assert abs(hb.params["b1"]) < 1e-10 and hb.data["omega"] == pytest.approx(1.0, abs=1e-10)
-    curve = bifurcation_curve(m, hb, ["b1", "b2"], [(-1, 1), (-1, 1)])
+    curve = bifurcation_curve(m, hb, CurvePlane(["b1", "b2"], [(-1, 1), (-1, 1)]))
     assert np.allclose(curve.column("b1"), 0, atol=1e-9)  # the Hopf (and neutral-saddle) curve b1 = 0
     kappa, b2 = curve.column("kappa"), curve.column("b2")
     assert np.allclose(kappa, -b2, atol=1e-9)  # omega^2 = det A = -b2
@@ -80,7 +80,7 @@ def test_generalised_hopf_on_the_hopf_curve():
     m = bautin()
     (hb,) = equilibrium_branches(m, "mu", -1, 1, {"beta": -1.0})[0].special_of("HB")
     assert hb.data["first_lyapunov"] == pytest.approx(-2.0, rel=1e-10)
-    curve = bifurcation_curve(m, hb, ["mu", "beta"], [(-1, 1), (-2, 2)])
+    curve = bifurcation_curve(m, hb, CurvePlane(["mu", "beta"], [(-1, 1), (-2, 2)]))
     (gh,) = curve.special_of("GH")
     assert abs(gh.params["beta"]) < 1e-9 and abs(gh.params["mu"]) < 1e-10
 
@@ -95,7 +95,7 @@ def test_basic_hopf_bulge_is_symmetric():
     """The basic model's Hopf curve in (K_theta, K_psi) is symmetric about K_theta = K_psi (paper fig 7a)."""
     m = load_model("basic")
     hb = equilibrium_branches(m, "K_theta", 0, 0.5, {"K_psi": 0.3})[0].special_of("HB")[0]
-    curve = bifurcation_curve(m, hb, ["K_theta", "K_psi"], [(0, 1), (0, 1)])
+    curve = bifurcation_curve(m, hb, CurvePlane(["K_theta", "K_psi"], [(0, 1), (0, 1)]))
     kt, kp = curve.column("K_theta"), curve.column("K_psi")
     bt = curve.special_of("BT")
     assert len(bt) == 2
@@ -124,9 +124,8 @@ def test_freeplay_hopf_points_insensitive_to_sharpness_below_1e_4():
         m, "K_theta", 0, 0.5, {"K_psi": 0.3}, start=[0.002, 0.0004, 0, 0], state_bound=0.5, mirror=False
     )
     for hb in branches[0].special_of("HB"):
-        curve = bifurcation_curve(
-            m, hb, ["K_theta", "eps_ratio"], [(0, 1), (1e-6, 1e-2)], scales=["linear", "log"]
-        )
+        plane = CurvePlane(["K_theta", "eps_ratio"], [(0, 1), (1e-6, 1e-2)], scales=["linear", "log"])
+        curve = bifurcation_curve(m, hb, plane)
         e, k = curve.column("eps_ratio"), curve.column("K_theta")
         assert e.min() == pytest.approx(1e-6) and e.max() == pytest.approx(1e-2)
         low = e <= 1e-4

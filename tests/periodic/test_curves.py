@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from flutter_casadi import Model
+from flutter_casadi import CurvePlane, Model
 from flutter_casadi.core.continuation import Settings, continue_branch
 from flutter_casadi.periodic import Mesh, PeriodicProblem
 from flutter_casadi.periodic.curves import CycleBifurcationCurve, cycle_bifurcation_curve
@@ -58,7 +58,7 @@ def check_closed_form(curve, tol=1e-8):
 
 def test_lpc_curve_of_the_bautin_normal_form_ends_at_the_generalised_hopf_point(lpc_branch):
     model, branch, lpc = lpc_branch
-    curve = cycle_bifurcation_curve(model, branch, lpc, ["mu", "beta"], [(-1.0, 0.1), (0.0, 1.0)])
+    curve = cycle_bifurcation_curve(model, branch, lpc, CurvePlane(["mu", "beta"], [(-1.0, 0.1), (0.0, 1.0)]))
     assert curve.kind == "LPC" and curve.parameters == ["mu", "beta"]
     check_closed_form(curve)
     beta = curve.column("beta")
@@ -71,15 +71,8 @@ def test_lpc_curve_of_the_bautin_normal_form_ends_at_the_generalised_hopf_point(
 
 def test_lpc_curve_with_remeshing_and_a_log_scale(lpc_branch):
     model, branch, lpc = lpc_branch
-    curve = cycle_bifurcation_curve(
-        model,
-        branch,
-        lpc,
-        ["mu", "beta"],
-        [(-1.0, 0.1), (0.05, 1.0)],
-        scales=("linear", "log"),
-        adapt_every=2,
-    )
+    plane = CurvePlane(["mu", "beta"], [(-1.0, 0.1), (0.05, 1.0)], scales=("linear", "log"))
+    curve = cycle_bifurcation_curve(model, branch, lpc, plane, adapt_every=2)
     check_closed_form(curve)
     beta = curve.column("beta")
     assert beta.min() == pytest.approx(0.05, rel=1e-12) and beta.max() == pytest.approx(1.0, rel=1e-12)
@@ -111,7 +104,7 @@ def test_lpc_curve_passes_a_cusp_of_cycles_and_labels_it():
     folds = sorted(sp.params["mu"] for b in branches for sp in b.special if sp.type == "LPC")
     r2 = [0.5 + 0.05**0.5, 0.5 - 0.05**0.5]  # mu'(r^2) = 0: the two folds at beta = -0.6
     assert folds == pytest.approx([r * (r * r - 1.5 * r + 0.6) for r in r2], abs=1e-6)
-    (curve,) = run_curves(model, branches, ["LPC"], ["mu", "beta"], [(-0.1, 0.4), (-1.0, -0.3)])
+    (curve,) = run_curves(model, branches, ["LPC"], CurvePlane(["mu", "beta"], [(-0.1, 0.4), (-1.0, -0.3)]))
     (cusp,) = curve.special_of("CP")
     assert cusp.params["mu"] == pytest.approx(0.125, abs=1e-4)
     assert cusp.params["beta"] == pytest.approx(-0.75, abs=1e-4)

@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from flutter_casadi import Model
+from flutter_casadi import CurvePlane, Model
 from flutter_casadi.core.continuation import Settings
 from flutter_casadi.periodic import PeriodicProblem, continue_orbits, crossing_family
 from flutter_casadi.periodic.curves import cycle_bifurcation_curve
@@ -163,9 +163,8 @@ def test_branch_switching_at_the_branch_point_of_cycles(ntst):
 
 def test_period_doubling_curve_is_nu_equals_a_mu(flip_branch):
     (pd,) = flip_branch.special_of("PD")
-    curve = cycle_bifurcation_curve(
-        flip_model(), flip_branch, pd, ["nu", "mu"], [(0.0, 2.0), (0.5, 2.0)], settings=CURVE_STEPS
-    )
+    plane = CurvePlane(["nu", "mu"], [(0.0, 2.0), (0.5, 2.0)])
+    curve = cycle_bifurcation_curve(flip_model(), flip_branch, pd, plane, settings=CURVE_STEPS)
     mu, nu = curve.column("mu"), curve.column("nu")
     assert curve.kind == "PD" and mu.min() == pytest.approx(0.5) and mu.max() == pytest.approx(2.0)
     assert np.max(np.abs(nu - A * mu)) < 1e-8
@@ -181,8 +180,8 @@ def test_torus_curve_with_its_strong_resonances(torus_branch):
     search: to 1e-6.)"""
     (ns,) = torus_branch.special_of("NS")
     model = torus_model()
-    ranges = [(0.0, 2.0), (0.3, 3.0)]
-    curve = cycle_bifurcation_curve(model, torus_branch, ns, ["nu", "mu"], ranges, settings=CURVE_STEPS)
+    plane = CurvePlane(["nu", "mu"], [(0.0, 2.0), (0.3, 3.0)])
+    curve = cycle_bifurcation_curve(model, torus_branch, ns, plane, settings=CURVE_STEPS)
     found = {s.type: s for s in curve.special if s.type.startswith("R")}
     exact = np.arange(curve.n_points) != found["R2"].index  # every point but the interpolated R2
     mu, nu = curve.column("mu")[exact], curve.column("nu")[exact]
@@ -197,8 +196,8 @@ def test_torus_curve_with_its_strong_resonances(torus_branch):
     assert abs(found["R4"].params["mu"] - 2.5) < 1e-8 and abs(found["R4"].data["k"]) < 1e-10
     assert all(f"{r} at nu = {v}" in curve.notes[-1] for r, v in [("R3 (1:3)", 0.75), ("R4 (1:4)", 1.25)])
     assert "R2 (1:2) at nu = 0.25" in curve.notes[-1]
-    ranges = [(0.0, 2.0), (0.8, 1.2)]
-    short = cycle_bifurcation_curve(model, torus_branch, ns, ["nu", "mu"], ranges, settings=CURVE_STEPS)
+    plane = CurvePlane(["nu", "mu"], [(0.0, 2.0), (0.8, 1.2)])
+    short = cycle_bifurcation_curve(model, torus_branch, ns, plane, settings=CURVE_STEPS)
     assert not [s for s in short.special if s.type.startswith("R")]
     assert short.notes[-1].startswith("no strong resonance (1:1 to 1:4)")
 
@@ -220,9 +219,8 @@ def test_defining_systems_have_exact_block_jacobians(flip_branch):
 def test_study_curves_hand_period_doublings_to_their_curves(flip_branch):
     from flutter_casadi.studies.analyses import run_curves
 
-    found = run_curves(
-        flip_model(), [flip_branch], ["PD"], ["nu", "mu"], [(0.0, 2.0), (0.9, 1.1)], settings=CURVE_STEPS
-    )
+    plane = CurvePlane(["nu", "mu"], [(0.0, 2.0), (0.9, 1.1)])
+    found = run_curves(flip_model(), [flip_branch], ["PD"], plane, settings=CURVE_STEPS)
     (curve,) = found
     assert curve.kind == "PD" and curve.parent == (
         flip_branch.id,

@@ -367,6 +367,7 @@ def test_homoclinic_curve_of_the_lorenz_explosion(tmp_path):
     from support import R_HOM, hopf_start, lorenz
 
     from flutter_casadi.core.continuation import Settings
+    from flutter_casadi.core.curves import CurvePlane
     from flutter_casadi.periodic.families import continue_orbits
     from flutter_casadi.studies.analyses import run_curves
 
@@ -376,12 +377,15 @@ def test_homoclinic_curve_of_the_lorenz_explosion(tmp_path):
     )
     hom = branch.special[-2]
     assert hom.type == "HOM" and hom.params["r"] == pytest.approx(R_HOM, abs=1e-3)
+    free, ranges = ["r", "b"], [(5.0, 30.0), (2.5, 2.8)]
     with pytest.raises(InputError, match="linear scales only"):
-        run_curves(model, [branch], ["HOM"], ["r", "b"], [(5.0, 30.0), (2.5, 2.8)], scales=("linear", "log"))
-    (curve,) = run_curves(model, [branch], ["HOM"], ["r", "b"], [(5.0, 30.0), (2.5, 2.8)], adapt_every=3)
+        run_curves(model, [branch], ["HOM"], CurvePlane(free, ranges, scales=("linear", "log")))
+    (curve,) = run_curves(model, [branch], ["HOM"], CurvePlane(free, ranges, marks=[2.6]), adapt_every=3)
     assert curve.kind == "HOM" and curve.parameters == ["r", "b"]
     b, r = curve.column("b"), curve.column("r")
     assert b.min() == pytest.approx(2.5) and b.max() == pytest.approx(2.8)
+    (uz,) = curve.special_of("UZ")
+    assert uz.params["b"] == pytest.approx(2.6, abs=1e-10)
     np.testing.assert_allclose(curve.column("period"), hom.data["period"], rtol=1e-12)
     order = np.argsort(b)
     assert np.interp(8 / 3, b[order], r[order]) == pytest.approx(hom.params["r"], abs=1e-4)
