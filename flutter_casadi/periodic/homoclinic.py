@@ -14,7 +14,7 @@ the engine are the same.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -30,11 +30,12 @@ from .problem import PeriodicProblem
 
 
 class FixedPeriodProblem(PeriodicProblem):
-    """Orbits of period ``period`` with ``param`` and ``second`` free.
+    """Orbits of a fixed period in the two parameters ``free = (param, second)``.
 
     ``u = [profile, second, param]`` (the second parameter sits where
     :class:`PeriodicProblem` keeps ``T``); ``u_orbit`` is a first orbit in the periodic layout
-    ``[profile, T, param]``, whose ``T`` becomes the fixed period.
+    ``[profile, T, param]`` on ``mesh``, whose ``T`` becomes the fixed period; the other parameters
+    (and ``second``'s first value) are ``params``.
     """
 
     kind = "periodic"
@@ -44,13 +45,13 @@ class FixedPeriodProblem(PeriodicProblem):
     def __init__(
         self,
         model: Model,
-        param: str,
-        second: str,
+        free: Sequence[str],
         params: Mapping[str, float] | None,
         mesh: Mesh,
         u_orbit: np.ndarray,
         adapt_every: int = 3,
     ):
+        param, second = free
         super().__init__(model, param, params, mesh, u_orbit, adapt_every)
         lay = self.layout
         self.second = second
@@ -115,8 +116,9 @@ class FixedPeriodProblem(PeriodicProblem):
     def from_orbit_point(cls, problem: PeriodicProblem, point: Point, second: str) -> FixedPeriodProblem:
         """The fixed-period problem through a computed orbit ``point`` of ``problem`` (its HOM point, say)."""
         mesh = Mesh(point.info["mesh"], point.info["ncol"])
-        params = {**problem.params, problem.parameters[0]: float(point.u[problem.parameter_index])}
-        return cls(problem.model, problem.parameters[0], second, params, mesh, point.u, problem.adapt_every)
+        param = problem.parameters[0]
+        params = {**problem.params, param: float(point.u[problem.parameter_index])}
+        return cls(problem.model, (param, second), params, mesh, point.u, problem.adapt_every)
 
 
 def homoclinic_curve(
@@ -145,8 +147,7 @@ def homoclinic_curve(
         raise InputError("homoclinic curves are continued on linear scales only")
     point = branch.points[special_point.index]
     mesh = Mesh(point.info["mesh"], point.info["ncol"])
-    q1, q2 = plane.free
-    problem = FixedPeriodProblem(model, q1, q2, special_point.params, mesh, special_point.u, adapt_every)
+    problem = FixedPeriodProblem(model, plane.free, special_point.params, mesh, special_point.u, adapt_every)
     indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
     curve = continue_curve(
