@@ -21,7 +21,7 @@ import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint
 from ..core.continuation import Settings
-from ..core.curves import continue_curve
+from ..core.curves import CurvePlane, continue_curve
 from ..core.problem import Event
 from ..errors import InputError
 from ..model.ode import Model
@@ -30,11 +30,12 @@ from .problem import PeriodicProblem
 
 
 class FixedPeriodProblem(PeriodicProblem):
-    """Orbits of period ``period`` with ``param`` and ``second`` free.
+    """Orbits of a fixed period in the two parameters ``free = (param, second)``.
 
     ``u = [profile, second, param]`` (the second parameter sits where
     :class:`PeriodicProblem` keeps ``T``); ``u_orbit`` is a first orbit in the periodic layout
-    ``[profile, T, param]``, whose ``T`` becomes the fixed period.
+    ``[profile, T, param]`` on ``mesh``, whose ``T`` becomes the fixed period; the other parameters
+    (and ``second``'s first value) are ``params``.
     """
 
     kind = "periodic"
@@ -44,13 +45,13 @@ class FixedPeriodProblem(PeriodicProblem):
     def __init__(
         self,
         model: Model,
-        param: str,
-        second: str,
+        free: Sequence[str],
         params: Mapping[str, float] | None,
         mesh: Mesh,
         u_orbit: np.ndarray,
         adapt_every: int = 3,
     ):
+        param, second = free
         super().__init__(model, param, params, mesh, u_orbit, adapt_every)
         lay = self.layout
         self.second = second
@@ -115,44 +116,42 @@ class FixedPeriodProblem(PeriodicProblem):
     def from_orbit_point(cls, problem: PeriodicProblem, point: Point, second: str) -> FixedPeriodProblem:
         """The fixed-period problem through a computed orbit ``point`` of ``problem`` (its HOM point, say)."""
         mesh = Mesh(point.info["mesh"], point.info["ncol"])
-        params = {**problem.params, problem.parameters[0]: float(point.u[problem.parameter_index])}
-        return cls(problem.model, problem.parameters[0], second, params, mesh, point.u, problem.adapt_every)
+        param = problem.parameters[0]
+        params = {**problem.params, param: float(point.u[problem.parameter_index])}
+        return cls(problem.model, (param, second), params, mesh, point.u, problem.adapt_every)
 
 
 def homoclinic_curve(
     model: Model,
     branch: Branch,
     special_point: SpecialPoint,
-    free: Sequence[str],
-    ranges: Sequence[tuple[float, float]],
-    scales: Sequence[str] = ("linear", "linear"),
+    plane: CurvePlane,
     settings: Settings | None = None,
     progress: bool = False,
     adapt_every: int = 3,
 ) -> Branch:
-    """The homoclinic curve in ``free = (q1, q2)`` through the HOM point of the periodic ``branch``.
+    """The homoclinic curve in ``plane`` through the HOM point of the periodic ``branch``.
 
-    Its long-period orbit is followed at fixed period ``T`` in both parameters
-    (:class:`FixedPeriodProblem`), both ways until the curve
+    Its long-period orbit is followed at fixed period ``T`` in both of the plane's parameters
+    ``(q1, q2)``, ``q1`` the branch's own (:class:`FixedPeriodProblem`), both ways until the curve
     leaves a range or the corrector fails; the parameters approximate the homoclinic curve to
     ``O(exp(-lambda T))``. The curve's kind is ``HOM``; its points carry ``q1``, ``q2``, ``period``
-    and ``max_NAME``/``min_NAME``. Linear scales only; ``adapt_every``: steps between mesh adaptations.
+    and ``max_NAME``/``min_NAME``; the plane's marks are labelled UZ. Linear scales only;
+    ``adapt_every``: steps between mesh adaptations.
     """
     if special_point.type != "HOM" or special_point.u is None:
         raise InputError(f"homoclinic_curve needs a HOM point of a periodic branch, got {special_point.type}")
-    if branch.parameters[0] != free[0]:
+    if branch.parameters[0] != plane.free[0]:
         raise InputError(f"the first free parameter must be the branch's own, {branch.parameters[0]}")
-    if tuple(scales) != ("linear", "linear"):
+    if plane.scales != ("linear", "linear"):
         raise InputError("homoclinic curves are continued on linear scales only")
     point = branch.points[special_point.index]
     mesh = Mesh(point.info["mesh"], point.info["ncol"])
-    problem = FixedPeriodProblem(
-        model, free[0], free[1], special_point.params, mesh, special_point.u, adapt_every
-    )
+    problem = FixedPeriodProblem(model, plane.free, special_point.params, mesh, special_point.u, adapt_every)
     indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
     curve = continue_curve(
-        problem, problem.start, indices, free, ranges, scales, settings, corrector="newton", progress=label
+        problem, problem.start, indices, plane, settings, corrector="newton", progress=label
     )
     curve.kind = "HOM"
     return curve
