@@ -64,6 +64,7 @@ _EXPORTS = {
     "homoclinic_curve": "periodic.homoclinic",
     "SegmentedOrbitProblem": "periodic.segmented",
     "continue_segmented": "periodic.segmented_families",
+    "segmented_branches": "periodic.segmented_families",
     # linear analysis, simulation
     "modes": "linear.modes",
     "sweep": "linear.sweep",

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..core import interrupt
 from ..errors import FlutterError, InputError
-from ..model.library import BUILTIN, load_model
+from ..model.library import BUILTIN, load_model, smooth_model
 from .arguments import (
     assignments,
     axis,
@@ -49,6 +49,11 @@ def cmd_models(args: argparse.Namespace) -> int:
             print()
         print(f"{model.name}: {model.description or '(no description)'}")
         print(f"  states: {', '.join(model.states)}")
+        if hasattr(model, "surfaces"):  # piecewise-smooth: its regions and switching surfaces
+            surfaces = ", ".join(
+                f"{s.name} {s.state} = {'+' if s.side > 0 else '-'}{s.offset}" for s in model.surfaces
+            )
+            print(f"  regions: {', '.join(r.name for r in model.regions)} (surfaces {surfaces})")
         print("  parameters (datum value, unit):")
         width = max(len(p) for p in model.params)
         for p, value in model.params.items():
@@ -61,7 +66,7 @@ def cmd_models(args: argparse.Namespace) -> int:
 
 def cmd_linear(args: argparse.Namespace) -> int:
     table = assignments(args.set)
-    model = load_model(args.model)
+    model = smooth_model(args.model, "linear")
     params = overrides(model, table)
     state = state_vector(model, args.state)
     import numpy as np
@@ -87,7 +92,7 @@ def cmd_map(args: argparse.Namespace) -> int:
     (x, xlo, xhi), (y, ylo, yhi) = axis(args.x, "--x"), axis(args.y, "--y")
     if min(args.n) < 2:
         raise InputError(f"--n {args.n[0]} {args.n[1]}: need at least 2 values on each axis")
-    model = load_model(args.model)
+    model = smooth_model(args.model, "map")
     params = overrides(model, table)
     model.check_param(x)
     model.check_param(y)
@@ -173,7 +178,7 @@ def _check_continue(args: argparse.Namespace) -> tuple[list[float], list[float],
 def cmd_continue(args: argparse.Namespace) -> int:
     marks, period_marks, orbit_bounds = _check_continue(args)
     table = assignments(args.set)
-    model = load_model(args.model)
+    model = smooth_model(args.model, "continue")
     params = overrides(model, table)
     model.check_param(args.param)
     lo, hi = args.range

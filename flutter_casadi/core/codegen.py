@@ -461,11 +461,12 @@ def write_library(model: Model, out_dir: str | Path) -> list[Path]:
 def command(model_name: str, out_dir: str | Path) -> str:
     """``flutter-track codegen MODEL -o DIR``: write the library; return what to print.
 
-    Raises :class:`~flutter_casadi.model.ode.ModelError` for an unknown model (a one-line CLI error).
+    Raises :class:`~flutter_casadi.model.ode.ModelError` for an unknown or a piecewise-smooth model
+    (a one-line CLI error).
     """
-    from ..model.library import load_model
+    from ..model.library import smooth_model
 
-    model = load_model(model_name)
+    model = smooth_model(model_name, "codegen")
     files = write_library(model, out_dir)
     name = c_identifier(model.name)
     listing = "\n".join(f"  {f.name}" for f in files)

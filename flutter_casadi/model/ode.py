@@ -125,23 +125,25 @@ class Model:
 
     def check_param(self, name: str) -> int:
         """Index of parameter ``name``; :class:`ModelError` naming the known ones if unknown."""
-        try:
-            return list(self.params).index(name)
-        except ValueError:
-            known = ", ".join(self.params)
-            raise ModelError(f"model {self.name!r} has no parameter {name!r} (known: {known})") from None
+        return named_index(self.name, "parameter", list(self.params), name)
 
     def state_index(self, name: str) -> int:
         """Index of state ``name``; :class:`ModelError` if unknown."""
-        try:
-            return self.states.index(name)
-        except ValueError:
-            known = ", ".join(self.states)
-            raise ModelError(f"model {self.name!r} has no state {name!r} (known: {known})") from None
+        return named_index(self.name, "state", list(self.states), name)
 
     def __call__(self, y: Sequence[float], p: Sequence[float]) -> np.ndarray:
         """Evaluate ``f(y, p)`` numerically."""
         return np.asarray(self.function(y, p)).ravel()
+
+
+def named_index(model: str, what: str, names: Sequence[str], name: str) -> int:
+    """Index of ``name`` among ``names`` (a model's states or parameters); :class:`ModelError`
+    ``model 'MODEL' has no WHAT 'NAME' (known: ...)`` if it is not one."""
+    try:
+        return list(names).index(name)
+    except ValueError:
+        known = ", ".join(names)
+        raise ModelError(f"model {model!r} has no {what} {name!r} (known: {known})") from None
 
 
 def second_order(

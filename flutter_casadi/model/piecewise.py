@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ModelError
-from .ode import Model
+from .ode import Model, named_index
 
 
 @dataclass(frozen=True)
@@ -77,8 +77,8 @@ class PiecewiseModel:
         if len({self._key(r.signs) for r in self.regions}) != len(self.regions):
             raise ModelError(f"{self.name}: two regions have the same signs")
         for surface in self.surfaces:
-            first.state_index(surface.state)
-            first.check_param(surface.offset)
+            self.state_index(surface.state)
+            self.check_param(surface.offset)
 
     def _key(self, signs: Mapping[str, int]) -> tuple[int, ...]:
         return tuple(int(signs[s.name]) for s in self.surfaces)
@@ -95,6 +95,18 @@ class PiecewiseModel:
     @property
     def n_states(self) -> int:
         return len(self.states)
+
+    @property
+    def units(self) -> Mapping[str, str]:
+        return self.regions[0].model.units
+
+    def check_param(self, name: str) -> int:
+        """Index of parameter ``name``; :class:`ModelError` naming the known ones if unknown."""
+        return named_index(self.name, "parameter", list(self.params), name)
+
+    def state_index(self, name: str) -> int:
+        """Index of state ``name``; :class:`ModelError` if unknown."""
+        return named_index(self.name, "state", self.states, name)
 
     def parameter_vector(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
         """The vector ``p`` in ``params`` order: datum values with ``overrides`` applied."""

@@ -3,7 +3,8 @@ curves, simulations, and the linear analyses, from the options the schema checke
 
 :func:`run_continuation` (the ``continue`` command's computation too) gives the equilibrium branches
 of every start, without the retraced ones, and with ``periodic`` the cycle families; :func:`run_curves`
-continues the located special points in two parameters; :func:`run_analysis` dispatches one analysis.
+continues the located special points in two parameters; :func:`run_segmented` gives the families
+of segmented orbits of a piecewise-smooth model; :func:`run_analysis` dispatches one analysis.
 """
 
 from __future__ import annotations
@@ -239,8 +240,9 @@ def run_analysis(
     first_id: int = 0,
     results: Mapping[str, Any] | None = None,
 ) -> Any:
-    """The result of one analysis: Modes, Sweep, StabilityMap, a list of Branch, a simulation's
-    Trajectory, a classification's records, an UnsafeRegion, or None (profile).
+    """The result of one analysis: Modes, Sweep, StabilityMap, a list of Branch (continuation, curve,
+    segmented), a simulation's Trajectory, a classification's records, an UnsafeRegion, or None
+    (profile).
 
     ``results`` holds the earlier analyses' results by id (a curve analysis continues the special
     points of its source's branches).
@@ -265,6 +267,8 @@ def run_analysis(
     if analysis.kind == "unsafe":
         return run_unsafe(problem, analysis, progress, results)
     lo, hi = o["range"]
+    if analysis.kind == "segmented":
+        return run_segmented(problem, analysis, first_id)
     if analysis.kind == "curve":
         source = problem.analysis(o["source"])
         return run_curves(
@@ -305,6 +309,25 @@ def run_analysis(
         scale=o["scale"],
         state_bound=o["state_bound"],
     )
+
+
+def run_segmented(problem: ProblemFile, analysis: Analysis, first_id: int = 0) -> list[Branch]:
+    """A segmented analysis: the families of hybrid periodic orbits through the orbits its starts'
+    simulations settle on, and with ``switch`` those past their grazings
+    (:func:`~flutter_casadi.periodic.segmented_families.segmented_branches`); ids from ``first_id``."""
+    from ..periodic.segmented_families import segmented_branches
+
+    o = analysis.options
+    lo, hi = o["range"]
+    branches = segmented_branches(
+        problem.model, o["param"], (lo, hi), analysis.params, o["start"], o["switch"],
+        settings_for(lo, hi, o["settings"]), o["intervals"], o["ncol"],
+    )  # fmt: skip
+    for b in branches:
+        b.id += first_id
+        if b.parent is not None:
+            b.parent = (b.parent[0] + first_id, b.parent[1])
+    return branches
 
 
 def run_unsafe(

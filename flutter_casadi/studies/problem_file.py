@@ -10,7 +10,10 @@ prints them; README documents them with an example). In short::
     title = "..."              model = "basic-freeplay"  (or path/to/file.py:function, beside the file)
     [params]                   overrides of the datum; NAME_deg = an angle in degrees
     [[analysis]]               id, kind (profile | modes | sweep | map | continuation | curve | simulate |
-                               classification), [analysis.params]
+                               classification | unsafe | segmented), [analysis.params]
+
+A piecewise-smooth model (``basic-deadband``, a true freeplay) takes the ``segmented`` analyses (and
+``profile``); a smooth model takes every other kind.
     [[panel]]                  analysis (id or ids), plot, x, y, scale = "deg", deadband = true, ...
     [figure]                   title, size, columns, dpi
 """
@@ -26,11 +29,24 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..errors import InputError, parsed_file
-from ..model.library import load_model
-from .schema import COMMON, DEFAULT_PLOT, FIGURE, KINDS, PANEL, PLOTS, TOP, check_table, is_number, short
+from ..model.library import SMOOTHED, load_model
+from .schema import (
+    COMMON,
+    DEFAULT_PLOT,
+    FIGURE,
+    KINDS,
+    PANEL,
+    PIECEWISE_KINDS,
+    PLOTS,
+    TOP,
+    check_table,
+    is_number,
+    short,
+)
 
 if TYPE_CHECKING:
     from ..model.ode import Model
+    from ..model.piecewise import PiecewiseModel
 
 
 def _check_param(model: Model, name: str, where: str) -> None:
@@ -214,14 +230,18 @@ def _analysis(model: Model, params: dict[str, float], table: dict[str, Any], whe
         except InputError as exc:
             raise InputError(f"{where}.model: {exc}") from None
         params = {k: v for k, v in params.items() if k in model.params}
+    _check_model_kind(model, kind, f"{where}.kind")
     own = resolve_params(model, options.pop("params"), f"{where}.params.")
-    if kind in ("continuation", "curve"):
+    if kind in ("continuation", "curve", "segmented"):
         options["settings"] = _settings(options["settings"], f"{where}.settings")
     for key in ("param", "x", "y", "second"):
         if key in KINDS[kind]:
             _check_param(model, options[key], f"{where}.{key}")
     state = options.get("state")
     starts = options.get("start") or ([state] if state else [])
+    if kind == "segmented":
+        starts = [start["state"] for start in starts]
+        _check_start_value(model, {**params, **own}, options["param"], options["range"], where)
     if kind == "simulate":
         starts = [starts]
         options["state_names"] = list(model.states)
@@ -241,6 +261,34 @@ def _analysis(model: Model, params: dict[str, float], table: dict[str, Any], whe
                 f"{where}: a state needs {model.n_states} values ({', '.join(model.states)}), got {len(y)}"
             )
     return Analysis(options.pop("id"), options.pop("kind"), {**params, **own}, options)
+
+
+def _check_model_kind(model: Model | PiecewiseModel, kind: str, where: str) -> None:
+    """A piecewise-smooth model takes the kinds of ``PIECEWISE_KINDS`` only, a smooth one all others."""
+    piecewise = hasattr(model, "surfaces")
+    if piecewise and kind not in PIECEWISE_KINDS:
+        twin = f" (or the smoothed model {SMOOTHED[model.name]!r})" if model.name in SMOOTHED else ""
+        raise InputError(
+            f"{where}: {kind!r} takes a smooth model, and {model.name!r} is piecewise-smooth: "
+            f'use kind = "segmented"{twin}'
+        )
+    if not piecewise and kind == "segmented":
+        raise InputError(
+            f"{where}: 'segmented' takes a piecewise-smooth model (basic-deadband, gimballed-deadband), "
+            f'and {model.name!r} is smooth: use kind = "continuation"'
+        )
+
+
+def _check_start_value(
+    model: PiecewiseModel, params: Mapping[str, float], param: str, span: tuple[float, float], where: str
+) -> None:
+    """The simulations' value of ``param`` (the analysis's or the datum) lies in ``span``."""
+    value = params.get(param, model.params[param])
+    if not span[0] <= value <= span[1]:
+        raise InputError(
+            f"{where}.range: the start value {param} = {value:g} (of params or the datum) is outside "
+            f"[{span[0]:g}, {span[1]:g}]"
+        )
 
 
 def _settings(table: dict[str, Any], where: str) -> dict[str, Any]:

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..core.branch import Branch
 from .problem_file import Analysis, ProblemFile
+from .schema import BRANCH_KINDS
 
 
 def _second(analysis: Analysis) -> str | None:
@@ -63,10 +64,13 @@ def write_markdown(
     lines = [f"# {problem.title}", "", f"Problem file `{problem.path}`, model `{problem.model.name}`.", ""]
     for analysis in problem.analyses:
         result = results.get(analysis.id)
-        if analysis.kind in ("continuation", "curve") and result is not None:
+        if analysis.kind in BRANCH_KINDS and result is not None:
             if analysis.kind == "curve":
                 source = problem.analysis(analysis.options["source"]).options["param"]
                 param, what = source, f"curves in ({source}, {analysis.options['second']})"
+            elif analysis.kind == "segmented":
+                param = analysis.options["param"]
+                what = f"segmented (hybrid) periodic orbits in {param}"
             else:
                 param, what = analysis.options["param"], f"equilibria in {analysis.options['param']}"
             lines += [f"## {analysis.id}: {what}", ""]

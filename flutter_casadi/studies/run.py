@@ -29,6 +29,7 @@ from . import io
 from .analyses import run_analysis
 from .problem_file import Analysis, ProblemFile, load_problem_file
 from .report import write_markdown
+from .schema import BRANCH_KINDS
 
 MONODROMY = "monodromy.json"  # {analysis id: records of simulation.monodromy.monodromy_records}
 
@@ -49,7 +50,7 @@ def save_analysis(out_dir: Path, model: Model, analysis: Analysis, result: Any) 
     """Write one analysis's arrays (branches through :func:`io.write_branch`); return its record."""
     record: dict[str, Any] = {"id": analysis.id, "kind": analysis.kind, "params": analysis.params}
     name = f"{analysis.kind}.npz" if analysis.id == analysis.kind else f"{analysis.kind}_{analysis.id}.npz"
-    if analysis.kind in ("continuation", "curve"):
+    if analysis.kind in BRANCH_KINDS:
         for b in result:
             io.write_branch(out_dir, b, model, extra={"analysis": analysis.id})
         param = analysis.options.get("param") or analysis.options["second"]
@@ -170,7 +171,7 @@ def run_problem(
                     io.write_json(out / MONODROMY, monodromies)
                     records[analysis.id]["monodromy"] = MONODROMY
                 io.update_summary(out, analyses=list(records.values()))
-                branches = result if analysis.kind in ("continuation", "curve") else ()
+                branches = result if analysis.kind in BRANCH_KINDS else ()
                 next_id += len(branches)
                 stopped = interrupt.stopping(branches) or (analysis.kind == "unsafe" and result.interrupted)
                 if stopped:

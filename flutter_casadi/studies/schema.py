@@ -175,22 +175,32 @@ def _starts(v: Any) -> list[list[float]]:
     raise _Expected("a state [Y1, Y2, ...] or a list of states")
 
 
+def _simulated_orbits(v: Any, form: str, extra: tuple[str, ...]) -> list[dict[str, Any]]:
+    """A table or list of tables ``{state = [...], t_end = T}`` (and the keys ``extra``): the orbits
+    simulations settle on, normalised to a list of dicts."""
+    if isinstance(v, dict):
+        v = [v]
+    if not isinstance(v, list) or not v or not all(isinstance(x, dict) for x in v):
+        raise _Expected(form)
+    if any(set(x) - {"state", "t_end", *extra} for x in v):
+        raise _Expected(form)
+    return [{**x, "state": _numbers(x.get("state")), "t_end": _positive(x.get("t_end"))} for x in v]
+
+
 def _orbit_starts(v: Any) -> list[dict[str, Any]]:
     """``[{state = [...], t_end = T, bounds = {NAME = B}}, ...]``: periodic families from simulations."""
     form = "a list of {state = [Y1, ...], t_end = T, bounds = {NAME = B}} tables"
-    if isinstance(v, dict):
-        v = [v]
-    if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
-        raise _Expected(form)
-    out = []
-    for x in v:
-        bounds = x.get("bounds", {})
-        if set(x) - {"state", "t_end", "bounds"} or not isinstance(bounds, dict):
+    out = _simulated_orbits(v, form, ("bounds",)) if v != [] else []
+    for x in out:
+        bounds = x.setdefault("bounds", {})
+        if not isinstance(bounds, dict) or not all(is_number(b) and b > 0 for b in bounds.values()):
             raise _Expected(form)
-        if not all(is_number(b) and b > 0 for b in bounds.values()):
-            raise _Expected(form)
-        out.append({"state": _numbers(x.get("state")), "t_end": _positive(x.get("t_end")), "bounds": bounds})
     return out
+
+
+def _hybrid_starts(v: Any) -> list[dict[str, Any]]:
+    """``{state = [...], t_end = T}`` or a list of them: the simulations that detect the signatures."""
+    return _simulated_orbits(v, "{state = [Y1, ...], t_end = T} or a list of such tables", ())
 
 
 def _state_bounds(v: Any) -> dict[str, float]:
@@ -245,12 +255,17 @@ COMMON = {
     "id": Key(_string, "unique name of the analysis", required=True),
     "kind": Key(
         _string,
-        "profile | modes | sweep | map | continuation | curve | unsafe | simulate | classification",
+        "profile | modes | sweep | map | continuation | curve | unsafe | simulate | classification "
+        "| segmented",
         required=True,
     ),
     "params": Key(_table, "overrides for this analysis only", default={}),
 }
 STATE = Key(_numbers, "equilibrium to linearise about (default: the origin)")
+HYBRID_START = (
+    "{state, t_end}: the event-driven simulation whose periodic orbit after t_end gives the signature "
+    "and the start of a family (or a list of them)"
+)
 KINDS: dict[str, dict[str, Key]] = {
     "profile": {
         "K": Key(_number, "out-of-deadband stiffness", default=1.0),
@@ -377,6 +392,19 @@ KINDS: dict[str, dict[str, Key]] = {
         ),
         "settings": Key(_table, "continuation Settings fields (ds, ds_max, max_steps, ...)", default={}),
     },
+    "segmented": {
+        "param": Key(_string, "the continued parameter", required=True),
+        "range": Key(_range, "[LO, HI]; each family followed both ways from its start orbit", required=True),
+        "start": Key(_hybrid_starts, HYBRID_START, required=True),
+        "switch": Key(
+            _boolean,
+            "also the families past each grazing where a segment vanishes, with the new signature",
+            default=True,
+        ),
+        "intervals": Key(_positive_int, "collocation mesh intervals per segment", default=20),
+        "ncol": Key(_positive_int, "Gauss collocation points per interval", default=4),
+        "settings": Key(_table, "continuation Settings fields (ds, ds_max, max_steps, ...)", default={}),
+    },
     "unsafe": {
         "source": Key(
             _string,
@@ -455,7 +483,7 @@ def short(value: Any) -> str:
 
 PLOTS: dict[str, tuple[str, ...]] = {  # plot name -> analysis kinds it draws
     "profile": ("profile",),
-    "bifurcation": ("continuation", "curve", "map", "unsafe"),  # a map, an unsafe region: shaded beneath
+    "bifurcation": ("continuation", "curve", "segmented", "map", "unsafe"),  # map, unsafe: shaded beneath
     "frequency-damping": ("sweep",),
     "root-locus": ("sweep",),
     "damping": ("sweep",),
@@ -469,7 +497,10 @@ PLOTS: dict[str, tuple[str, ...]] = {  # plot name -> analysis kinds it draws
 }
 DEFAULT_PLOT = {"profile": "profile", "continuation": "bifurcation", "curve": "bifurcation",
                 "sweep": "frequency-damping", "map": "map", "modes": "mode-shape",
-                "simulate": "time-history", "classification": "motions", "unsafe": "bifurcation"}  # fmt: skip
+                "simulate": "time-history", "classification": "motions", "unsafe": "bifurcation",
+                "segmented": "bifurcation"}  # fmt: skip
+BRANCH_KINDS = ("continuation", "curve", "segmented")  # the analyses whose result is a list of Branch
+PIECEWISE_KINDS = ("segmented", "profile")  # the analyses of a piecewise-smooth model (profile: none)
 
 
 def _default_text(value: Any) -> str:

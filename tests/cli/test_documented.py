@@ -31,6 +31,7 @@ README = ROOT / "README.md"
 SCHEDULER = "tcp://10.0.0.5:8786"  # the help's example address: a local Dask scheduler stands in
 SLOW = {  # minutes each (full-resolution problem files, studies of several jobs)
     "flutter-track run problems/fig09.toml        # install; reproduce paper figure 9 into results/fig09/",
+    "flutter-track run problems/deadband_fig09.toml -o results/deadband_fig09",
     "flutter-track study problems/fig10.toml --over K_psi=0.25:0.35:11 --workers 2",
     "flutter-track study problems/fig09.toml --over K_psi=0.2,0.3,0.4 --workers 2",
     "flutter-track study problems/fig10.toml --over delta_deg=0.05,0.1 --over K_psi=0.25:0.35:3",

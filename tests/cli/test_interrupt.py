@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from support import MODELS, ROOT, continuation_problem, user_model
+from support import MODELS, PROBLEMS, ROOT, continuation_problem, user_model
 
 STOPPED_WITHIN = 2.5  # s from the signal to the process's end: the contract's 2 s, on a loaded machine
 AT_ONCE = 0.5  # s: a second signal
@@ -197,6 +197,19 @@ def problem(tmp_path: Path, text: str) -> Path:
     return path
 
 
+def signalled_a_second_in(runs, tmp_path: Path, path: Path, out: Path, target: str, signum: int):
+    """``run PATH -o OUT`` signalled a second after ``target`` (``module:function``) was entered: it
+    stops within the bound with one line; the summary it kept and its points."""
+    probe = Probe(target, tmp_path / "probe")
+    run = runs(tmp_path, ["run", path, "-o", out], (probe,))
+    run.entered(probe)
+    time.sleep(1.0)
+    stop = run.signal(signum)
+    summary, n = kept_branches(out)
+    assert_stopped(stop, signum, f"{n} points in {out}")
+    return summary, n
+
+
 LONG_STEPS = "settings = { ds = 1e-4, ds_max = 1e-4, max_steps = 20000 }"  # a branch lasting many seconds
 LONG_FOLD = continuation_problem(user_model("fold"), "long", "mu", (-1.0, 2.0), "start = [1.0]", LONG_STEPS)
 
@@ -205,14 +218,9 @@ LONG_FOLD = continuation_problem(user_model("fold"), "long", "mu", (-1.0, 2.0), 
 def test_signal_during_an_equilibrium_branch_keeps_its_points(runs, tmp_path, signum):
     """``run`` of a 30000-step branch, signalled a second into it: the branch ends there, interrupted
     (the second half never began), and summary, arrays, figure and summary.md are written."""
-    trace = Probe("flutter_casadi.core.continuation:continue_branch", tmp_path / "branch")
     out = tmp_path / "out"
-    run = runs(tmp_path, ["run", problem(tmp_path, LONG_FOLD), "-o", out], (trace,))
-    run.entered(trace)
-    time.sleep(1.0)
-    stop = run.signal(signum)
-    summary, n = kept_branches(out)
-    assert_stopped(stop, signum, f"{n} points in {out}")
+    target = "flutter_casadi.core.continuation:continue_branch"
+    summary, n = signalled_a_second_in(runs, tmp_path, problem(tmp_path, LONG_FOLD), out, target, signum)
     (branch,) = summary["branches"]
     assert reasons(branch) == ["interrupted", "interrupted"] and 10 < n < 20000
     assert summary["plots"] == ["problem.png"] and (out / "problem.png").stat().st_size > 10_000
@@ -239,6 +247,19 @@ def test_sigint_during_a_cycle_family_keeps_the_equilibria_and_the_orbits(runs, 
     assert cycles["kind"] == "periodic" and reasons(cycles) == ["interrupted"] and cycles["n_points"] >= 1
     assert summary["plots"] == ["bifurcation.png"] and (out / "bifurcation.png").is_file()
     assert family.lines()[-1][0] == "return"  # the family returned its points, interrupted
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_signal_during_a_segmented_family_keeps_its_orbits(runs, tmp_path, signum):
+    """``run problems/deadband_fig09.toml`` (hybrid orbits of the true deadband), a second into its
+    first family: the family ends there, interrupted, with its orbits, figure and summary.md written."""
+    out = tmp_path / "out"
+    target = "flutter_casadi.periodic.segmented_families:continue_segmented"
+    summary, n = signalled_a_second_in(runs, tmp_path, PROBLEMS / "deadband_fig09.toml", out, target, signum)
+    (branch,) = summary["branches"]
+    assert branch["kind"] == "periodic" and "interrupted" in reasons(branch) and n > 5
+    assert summary["plots"] == ["deadband_fig09.png"] and (out / "deadband_fig09.png").is_file()
+    assert "segmented (hybrid) periodic orbits" in (out / "summary.md").read_text()
 
 
 def test_sigint_while_ipopt_corrects_stops_the_run(runs, tmp_path):

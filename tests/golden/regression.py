@@ -28,6 +28,7 @@ from support import PROBLEMS, ROOT
 
 from flutter_casadi.studies.problem_file import load_problem_file
 from flutter_casadi.studies.run import run_problem
+from flutter_casadi.studies.schema import BRANCH_KINDS
 
 HERE = Path(__file__).resolve().parent
 REDUCED = HERE / "reduced.toml"
@@ -104,7 +105,7 @@ def points_of(summary: Mapping[str, Any], out_dir: Path) -> Groups:
         if "monodromy" in a:
             records = json.loads((out_dir / a["monodromy"]).read_text())[a["id"]]
             groups[f"{a['id']}/monodromy"] = {"branches": 0, "points": [_monodromy(a, r) for r in records]}
-        if a["kind"] in ("continuation", "curve"):
+        if a["kind"] in BRANCH_KINDS:
             continue
         arrays = dict(np.load(out_dir / a["arrays"])) if "arrays" in a else {}
         points = [p for p in _FACTS[a["kind"]](a, arrays) if p["values"] or p["type"]]

@@ -1,7 +1,10 @@
 """Built-in models by name, and user models given as ``path/to/file.py:function``.
 
 A built-in model's module (and CasADi with it) is imported only when the model is built, so that a
-name is checked, and the names listed, without the numerics.
+name is checked, and the names listed, without the numerics. The ``*-deadband`` models are
+piecewise-smooth (:class:`~flutter_casadi.model.piecewise.PiecewiseModel`, a true freeplay): their
+analysis is the problem file's ``segmented`` kind; what takes a smooth model only gets it through
+:func:`smooth_model`, which names what to use instead.
 """
 
 from __future__ import annotations
@@ -16,28 +19,34 @@ from ...errors import ModelError
 
 if TYPE_CHECKING:
     from ..ode import Model
+    from ..piecewise import PiecewiseModel
 
 
-def _builtin(module: str, function: str) -> Callable[[], Model]:
+def _builtin(module: str, function: str) -> Callable[[], Model | PiecewiseModel]:
     """The builder ``function`` of the built-in module ``module``, imported on the first call."""
 
-    def build() -> Model:
+    def build() -> Model | PiecewiseModel:
         return getattr(import_module(f".{module}", __name__), function)()
 
     build.__name__ = build.__qualname__ = function
     return build
 
 
-BUILTIN: dict[str, Callable[[], Model]] = {
+BUILTIN: dict[str, Callable[[], Model | PiecewiseModel]] = {
     "basic": _builtin("basic", "basic"),
     "basic-freeplay": _builtin("basic", "basic_freeplay"),
+    "basic-deadband": _builtin("basic", "basic_deadband"),
     "gimballed": _builtin("gimballed", "gimballed"),
     "gimballed-freeplay": _builtin("gimballed", "gimballed_freeplay"),
+    "gimballed-deadband": _builtin("gimballed", "gimballed_deadband"),
 }
+# the arctangent-smoothed twin of each true-deadband model
+SMOOTHED = {"basic-deadband": "basic-freeplay", "gimballed-deadband": "gimballed-freeplay"}
 
 
-def load_model(name: str) -> Model:
-    """A built-in model by name, or ``file.py:function`` calling ``function()`` from that file."""
+def load_model(name: str) -> Model | PiecewiseModel:
+    """A built-in model by name, or ``file.py:function`` calling ``function()`` from that file (a
+    :class:`~flutter_casadi.model.ode.Model` or a piecewise-smooth model)."""
     if name in BUILTIN:
         return BUILTIN[name]()
     if ":" in name and name.rsplit(":", 1)[0].endswith(".py"):
@@ -66,7 +75,24 @@ def _load_user_model(path: Path, func: str) -> Model:
     except Exception as exc:
         raise ModelError(f"{path}:{func}() failed: {type(exc).__name__}: {exc}") from None
     from ..ode import Model  # loaded by the user's file already
+    from ..piecewise import PiecewiseModel
 
-    if not isinstance(model, Model):
+    if not isinstance(model, (Model, PiecewiseModel)):
         raise ModelError(f"{path}:{func}() returned {type(model).__name__}, not flutter_casadi.Model")
+    return model
+
+
+def smooth_model(name: str, what: str) -> Model:
+    """:func:`load_model`'s model ``name`` where ``what`` (a command, say) takes a smooth model only:
+    a piecewise-smooth one is a :class:`ModelError` of one line naming what to use instead."""
+    model = load_model(name)
+    from ..piecewise import PiecewiseModel
+
+    if isinstance(model, PiecewiseModel):
+        twin = f", or the smoothed model {SMOOTHED[name]!r}" if name in SMOOTHED else ""
+        raise ModelError(
+            f"model {name!r} is piecewise-smooth (a true deadband) and {what} takes a smooth model: "
+            'run a problem file with kind = "segmented" (flutter-track run problems/deadband_fig09.toml)'
+            f"{twin}"
+        )
     return model
