@@ -109,7 +109,7 @@ def periodic_branches(
                 break
             branch, problem = simulated_family(
                 model, param, lo, hi, params, start, marks, settings, ntst, ncol, hom_ratio, scale, mesh_tol,
-                progress=f"cycles from simulation {n}" if progress else None,
+                progress=f"cycles from simulation {n}" if progress else None, period_marks=period_marks,
             )  # fmt: skip
             found.append(branch)
             problems.append(problem)
@@ -462,9 +462,10 @@ def simulated_family(
     scale: str = "linear",
     mesh_tol: float | None = MESH_TOL,
     progress: str | None = None,
+    period_marks: Sequence[float] = (),
 ) -> tuple[Branch, PeriodicProblem]:
     """The orbit family through the orbit a simulation settles on, followed both ways in ``param``
-    (``progress``: the label of its bar on a terminal).
+    (``progress``: the label of its bar on a terminal; ``period_marks``: periods labelled UZ).
 
     ``start = {"state": [...], "t_end": T, "bounds": {NAME: B} (optional: the branch ends where an
     orbit leaves |NAME| <= B)}`` (``params`` give the start value of ``param``); the settled orbit
@@ -477,6 +478,7 @@ def simulated_family(
         model, params, param, t, y, ntst, ncol, scale=scale, mesh_tol=mesh_tol
     )
     problem.state_bounds = dict(start.get("bounds") or {})
+    problem.period_marks = tuple(period_marks)
 
     def half(sign: float) -> Branch:
         problem.restart()  # on the start's mesh, for the direction's layout

@@ -362,3 +362,20 @@ def test_rossler_period_doubling_and_the_doubled_family():
     returns = run.t_cross[-1] - run.t_cross[-3], run.t_cross[-2] - run.t_cross[-4]
     assert returns == pytest.approx((uz.data["period"],) * 2, rel=1e-6)
     assert np.ptp(np.diff(run.t_cross[-6:])) > 1e-3  # period 2, not period 1 traversed twice
+
+
+def test_a_simulated_family_labels_its_period_marks():
+    """The van der Pol cycle (its period grows with mu: 6.663 at mu = 1) from a simulation at mu = 1:
+    the period mark 6.8 is a UZ point of the family, located on it."""
+    from flutter_casadi.periodic.families import simulated_family
+
+    vdp = Model(
+        name="vdp",
+        states=["x", "v"],
+        params={"mu": 1.0},
+        rhs=lambda y, p: [y[1], p["mu"] * (1 - y[0] ** 2) * y[1] - y[0]],
+    )
+    start = {"state": [2.0, 0.0], "t_end": 40.0}
+    branch, _ = simulated_family(vdp, "mu", 0.5, 1.5, {"mu": 1.0}, start, period_marks=[6.8])
+    (uz,) = branch.special_of("UZ")
+    assert uz.data["period"] == pytest.approx(6.8, abs=1e-10) and 1.0 < uz.params["mu"] < 1.5
