@@ -1,36 +1,59 @@
-"""The smooth freeplay's convergence to the true deadband as ``e/d -> 0`` (figure 9 quantities).
+"""The smooth freeplay's convergence to the true deadband as ``e/d -> 0`` (figure 9 and figure 12
+quantities).
 
-For each ratio ``e/d``, the smooth (arctangent) model gives the fold of cycles of the figure 9
-flutter branch (``problems/fig09.toml`` run with that ratio: collocation with adapted meshes) and
-the LCO at ``K_theta = 0.15`` (period, pitch extremes: event-located simulation of the smooth field,
-Newton on its Poincare map at ``theta = d``). The true deadband gives the same quantities from the
-segmented-orbit family (:mod:`flutter_casadi.periodic.segmented_families`) and its simulation. The
-differences and their observed rates ``log(diff_i / diff_j) / log(r_i / r_j)`` are the result.
+For each ratio ``e/d`` the smooth (arctangent) model gives, from its problem files run with that
+ratio (collocation on meshes adapted to the study's ``mesh_tol``):
+
+- figure 9 (K_psi = 0.3): the fold of cycles of the flutter branch, and the LCO at
+  ``K_theta = 0.15`` (period, pitch extremes: event-located simulation of the smooth field, Newton on
+  its Poincare map at ``theta = d``);
+- figure 12 (K_psi = 0.2): the folds of the bowtie LCO family (the family through the orbit a
+  simulation settles on at K_theta = 0.55), in their order along it, and the homoclinic value: the
+  K_theta of the orbit of period ``HOMOCLINIC_PERIOD`` (a UZ point) on the families born at the Hopf
+  points, which end at the homoclinic orbit (their period blow-up), the mean of the mirrored two.
+
+The true deadband gives the same quantities from its segmented-orbit families
+(:mod:`flutter_casadi.periodic.segmented_families`; the bowtie's four segments cross both corners:
+inside, below, inside, above) and its simulation. Its bowtie family itself runs into the homoclinic
+orbit (its K_theta converges while the period grows, through a cascade of PD and NS points, until the
+fixed mesh no longer resolves it): its last orbit, the longest computed, gives the homoclinic value.
+The differences and their observed rates ``log(diff_i / diff_j) / log(r_i / r_j)`` are the result.
 """
 
 from __future__ import annotations
 
 import json
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..core.continuation import Settings
+from ..core.branch import Branch
+from ..core.continuation import Settings, locate_on_branch
 from ..model.library.basic import basic_deadband, basic_freeplay
-from ..model.piecewise import deadband_model
+from ..model.piecewise import PiecewiseModel, deadband_model
+from ..periodic.segmented import SegmentedOrbitProblem
 from ..periodic.segmented_families import continue_segmented, problem_from_orbit
 from ..simulation.piecewise import EventDrivenSimulator, periodic_orbit
+from . import io
 from .run import run_problem
 
 RATIOS = (1e-2, 1e-3, 1e-4, 1e-5)
 FIXED_K_THETA = 0.15
-FIG09 = Path(__file__).resolve().parents[2] / "problems" / "fig09.toml"
+HOMOCLINIC_PERIOD = 2.5  # s: the bowtie orbit of this period stands for the homoclinic one
+MESH_TOL = 1e-8  # the smooth runs' mesh error: at e/d = 1e-5 the corners are 1e-5 d wide
+FOLDS = 5  # the bowtie family's folds of cycles, from its start at K_theta = 0.55 to the homoclinic
+PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
+FIG09 = {"K_psi": 0.3, "K_theta": FIXED_K_THETA}
+FIG12 = {"K_psi": 0.2, "K_theta": 0.55}
+BOWTIE_START = [0.0061, 0.0, 0.0, 0.0]  # settles on the bowtie LCO at FIG12 (problems/fig12.toml)
+SETTINGS = Settings(ds=0.005, ds_max=0.02, max_steps=400)
+KEYS = ("LPC", "period", "theta_max", "theta_min", *(f"bowtie_LPC{k + 1}" for k in range(FOLDS)), "HOM")
 
 
-def _lco(pmodel, params: dict[str, float]) -> dict[str, float]:
+def _lco(pmodel: PiecewiseModel, params: Mapping[str, float]) -> dict[str, float]:
     """Period and theta extremes of the stable LCO at ``params`` (simulated, Newton on the section)."""
     sim = EventDrivenSimulator(pmodel, params)
     orbit = periodic_orbit(
@@ -40,39 +63,98 @@ def _lco(pmodel, params: dict[str, float]) -> dict[str, float]:
     return {"period": orbit.period, "theta_min": lo, "theta_max": hi}
 
 
+def _segmented_family(pmodel: PiecewiseModel, params: Mapping[str, float], start, transient: float):
+    """The segmented family through the orbit the run from ``start`` settles on after ``transient``."""
+    sim = EventDrivenSimulator(pmodel, params)
+    orbit = periodic_orbit(pmodel, params, start, transient=transient, simulator=sim)
+    problem = problem_from_orbit(sim, orbit, "K_theta")
+    return problem, continue_segmented(problem, settings=SETTINGS)
+
+
 def deadband_values() -> dict[str, Any]:
-    """The true deadband's fold of cycles, grazing points and LCO at ``FIXED_K_THETA``."""
+    """The true deadband's figure 9 fold of cycles, grazing points and LCO at ``FIXED_K_THETA``."""
     model = basic_deadband()
-    params = {"K_psi": 0.3, "K_theta": FIXED_K_THETA}
-    sim = EventDrivenSimulator(model, params)
-    orbit = periodic_orbit(model, params, [0.002, 0.0004, 0, 0], transient=20.0, simulator=sim)
-    branch = continue_segmented(
-        problem_from_orbit(sim, orbit, "K_theta"), settings=Settings(ds=0.005, ds_max=0.02, max_steps=400)
+    _, branch = _segmented_family(model, FIG09, [0.002, 0.0004, 0, 0], 20.0)
+    folds = [s.params["K_theta"] for s in branch.special_of("LPC")]
+    grazings = sorted(s.params["K_theta"] for s in branch.special_of("GR"))
+    return {"LPC": max(folds), "GR": grazings, **_lco(model, FIG09)}
+
+
+def period_crossing(problem: SegmentedOrbitProblem, branch: Branch, period: float) -> float:
+    """``K_theta`` where the family's period last passes ``period`` (towards its end), located on it."""
+    periods = branch.column("period") - period
+    crossings = np.flatnonzero(periods[:-1] * periods[1:] <= 0)
+    if not crossings.size:
+        return float("nan")
+    i = int(crossings[-1])
+    found = locate_on_branch(
+        problem,
+        lambda u: float(problem.durations(u).sum() - period),
+        branch.points[i].u,
+        branch.points[i + 1].u,
     )
-    special = {s.type: [] for s in branch.special}
-    for s in branch.special:
-        special[s.type].append(float(s.params["K_theta"]))
-    return {"LPC": max(special["LPC"]), "GR": sorted(special["GR"]), **_lco(model, params)}
+    u = branch.points[i].u if found is None else found[0]
+    return float(u[problem.parameter_index])
 
 
-def smooth_values(ratio: float, out_dir: Path) -> dict[str, Any]:
-    """The smooth model's fold of cycles (figure 9 at ``e/d = ratio``) and LCO at ``FIXED_K_THETA``."""
-    text = re.sub(r"(?m)^eps_ratio = .*$", f"eps_ratio = {ratio!r}", FIG09.read_text())
-    path = out_dir / f"fig09-ed{ratio:g}.toml"
+def deadband_bowtie() -> dict[str, Any]:
+    """The true deadband's bowtie family (figure 12): its folds in order, its last (longest) orbit's
+    K_theta (the homoclinic value) and period, its orbit of period ``HOMOCLINIC_PERIOD``, its
+    signature and why its ends ended."""
+    problem, branch = _segmented_family(basic_deadband(), FIG12, BOWTIE_START, 15.0)
+    folds = [s.params["K_theta"] for s in branch.special_of("LPC")]
+    last = branch.points[-1]
+    return {
+        **{f"bowtie_LPC{k + 1}": value for k, value in enumerate(folds[:FOLDS])},
+        "HOM": last.values["K_theta"],
+        "HOM_period": last.values["period"],
+        "bowtie_at_homoclinic_period": period_crossing(problem, branch, HOMOCLINIC_PERIOD),
+        "bowtie_signature": list(problem.signature.regions),
+        "bowtie_stops": [stop.message for stop in branch.stops],
+    }
+
+
+def smooth_run(name: str, ratio: float, out_dir: Path, mesh_tol: float, *lines: str) -> dict[str, Any]:
+    """``problems/NAME.toml`` at ``e/d = ratio``, its cycles' meshes adapted to ``mesh_tol`` (and the
+    TOML ``lines`` added to its periodic analysis), written as ``NAME-ed<ratio>.toml`` into
+    ``out_dir`` and run there; its summary."""
+    text = re.sub(r"(?m)^eps_ratio = .*$", f"eps_ratio = {ratio!r}", (PROBLEMS / f"{name}.toml").read_text())
+    keys = "\n".join([f"mesh_tol = {mesh_tol!r}", *lines])
+    text = re.sub(r"(?m)^periodic = true$", f"periodic = true\n{keys}", text, count=1)
+    path = out_dir / f"{name}-ed{ratio:g}.toml"
     path.write_text(text)
-    run_problem(path, out_dir / f"fig09-ed{ratio:g}")
-    summary = json.loads((out_dir / f"fig09-ed{ratio:g}" / "summary.json").read_text())
-    folds = [
-        s["params"]["K_theta"]
-        for b in summary["branches"]
-        if b["kind"] == "periodic"
-        for s in b["special_points"]
-        if s["type"] == "LPC"
-    ]
+    run_problem(path, out_dir / path.stem)
+    return json.loads((out_dir / path.stem / "summary.json").read_text())
+
+
+def smooth_values(ratio: float, out_dir: Path, mesh_tol: float = MESH_TOL) -> dict[str, Any]:
+    """The smooth model's figure 9 fold of cycles and LCO at ``FIXED_K_THETA``, and its figure 12
+    bowtie folds and homoclinic value, at ``e/d = ratio``."""
+    summary = smooth_run("fig09", ratio, out_dir, mesh_tol)
+    cycles = [b for b in summary["branches"] if b["kind"] == "periodic"]
+    folds = [s["params"]["K_theta"] for b in cycles for s in b["special_points"] if s["type"] == "LPC"]
     smooth = basic_freeplay()
     sectioned = deadband_model("smooth-sectioned", lambda side: smooth, "theta", "delta")
-    lco = _lco(sectioned, {"K_psi": 0.3, "K_theta": FIXED_K_THETA, "eps_ratio": ratio})
-    return {"eps_ratio": ratio, "LPC": max(folds) if folds else float("nan"), **lco}
+    lco = _lco(sectioned, {**FIG09, "eps_ratio": ratio})
+    summary = smooth_run("fig12", ratio, out_dir, mesh_tol, f"period_marks = [{HOMOCLINIC_PERIOD!r}]")
+    cycles = [b for b in summary["branches"] if b["kind"] == "periodic"]
+    (bowtie,) = [b for b in cycles if b["parent"] is None]
+    points = bowtie["special_points"]
+    bowtie_folds = [s["params"]["K_theta"] for s in points if s["type"] == "LPC"]
+    hopf = [s for b in cycles if b["parent"] is not None for s in b["special_points"]]
+    marked = [
+        s["params"]["K_theta"]
+        for s in hopf
+        if s["type"] == "UZ" and abs(s["period"] - HOMOCLINIC_PERIOD) < 1e-9
+    ]
+    return {
+        "eps_ratio": ratio,
+        "LPC": max(folds) if folds else float("nan"),
+        **lco,
+        **{f"bowtie_LPC{k + 1}": value for k, value in enumerate(bowtie_folds[:FOLDS])},
+        "HOM": float(np.mean(marked)) if marked else float("nan"),
+        "HOM_blow_up": [s["params"]["K_theta"] for s in hopf if s["type"] == "HOM"],
+    }
 
 
 def observed_rates(ratios: Sequence[float], differences: Sequence[float]) -> list[float]:
@@ -81,21 +163,25 @@ def observed_rates(ratios: Sequence[float], differences: Sequence[float]) -> lis
     return (np.log(d[:-1] / d[1:]) / np.log(r[:-1] / r[1:])).tolist()
 
 
-def convergence_study(out_dir: str | Path, ratios: Sequence[float] = RATIOS) -> dict[str, Any]:
-    """Smooth against true deadband for each ratio; writes ``convergence.json`` into ``out_dir``."""
+def convergence_study(
+    out_dir: str | Path, ratios: Sequence[float] = RATIOS, mesh_tol: float = MESH_TOL
+) -> dict[str, Any]:
+    """Smooth against true deadband for each ratio, the smooth runs' cycles on meshes adapted to
+    ``mesh_tol``; writes ``convergence.json`` into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    sharp = deadband_values()
-    rows = [smooth_values(r, out) for r in ratios]
-    keys = ("LPC", "period", "theta_max", "theta_min")
-    differences = {k: [row[k] - sharp[k] for row in rows] for k in keys}
+    sharp = {**deadband_values(), **deadband_bowtie()}
+    rows = [smooth_values(r, out, mesh_tol) for r in ratios]
+    differences = {k: [row.get(k, np.nan) - sharp.get(k, np.nan) for row in rows] for k in KEYS}
     result = {
         "ratios": list(ratios),
         "fixed_K_theta": FIXED_K_THETA,
+        "homoclinic_period": HOMOCLINIC_PERIOD,
+        "mesh_tol": mesh_tol,
         "deadband": sharp,
         "smooth": rows,
         "differences": differences,
-        "rates": {k: observed_rates(ratios, differences[k]) for k in keys},
+        "rates": {k: observed_rates(ratios, differences[k]) for k in KEYS},
     }
-    (out / "convergence.json").write_text(json.dumps(result, indent=2))
+    io.write_json(out / "convergence.json", result)  # NaN (a value not found) as null
     return result
