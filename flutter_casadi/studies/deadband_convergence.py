@@ -114,15 +114,20 @@ def deadband_bowtie() -> dict[str, Any]:
     }
 
 
-def smooth_run(name: str, ratio: float, out_dir: Path, mesh_tol: float, *lines: str) -> dict[str, Any]:
+def smooth_problem(name: str, ratio: float, out_dir: Path, mesh_tol: float, *lines: str) -> Path:
     """``problems/NAME.toml`` at ``e/d = ratio``, its cycles' meshes adapted to ``mesh_tol`` (and the
-    TOML ``lines`` added to its periodic analysis), written as ``NAME-ed<ratio>.toml`` into
-    ``out_dir`` and run there; its summary."""
+    TOML ``lines`` added to its periodic analysis), written as ``NAME-ed<ratio>.toml`` into ``out_dir``."""
     text = re.sub(r"(?m)^eps_ratio = .*$", f"eps_ratio = {ratio!r}", (PROBLEMS / f"{name}.toml").read_text())
     keys = "\n".join([f"mesh_tol = {mesh_tol!r}", *lines])
     text = re.sub(r"(?m)^periodic = true$", f"periodic = true\n{keys}", text, count=1)
     path = out_dir / f"{name}-ed{ratio:g}.toml"
     path.write_text(text)
+    return path
+
+
+def smooth_run(name: str, ratio: float, out_dir: Path, mesh_tol: float, *lines: str) -> dict[str, Any]:
+    """:func:`smooth_problem` run into ``out_dir/NAME-ed<ratio>``; its summary."""
+    path = smooth_problem(name, ratio, out_dir, mesh_tol, *lines)
     run_problem(path, out_dir / path.stem)
     return json.loads((out_dir / path.stem / "summary.json").read_text())
 

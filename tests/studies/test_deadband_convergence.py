@@ -21,3 +21,36 @@ def test_sectioned_smooth_model_has_the_smooth_field_everywhere():
     for theta in (-0.003, 0.0, 0.001, 0.003):
         y = [theta, 1e-4, 0.01, -0.01]
         assert np.array_equal(sectioned.vector_field(sectioned.region_of(y, p), y, p), smooth(y, p))
+
+
+def test_smooth_problems_are_the_figures_at_the_ratio_and_mesh_tolerance(tmp_path):
+    from flutter_casadi.studies.deadband_convergence import smooth_problem
+    from flutter_casadi.studies.problem_file import load_problem_file
+
+    path = smooth_problem("fig12", 1e-5, tmp_path, 1e-8, "period_marks = [2.5]")
+    problem = load_problem_file(path)
+    assert problem.params["eps_ratio"] == 1e-5
+    options = problem.analysis("equilibria").options
+    assert options["mesh_tol"] == 1e-8 and options["period_marks"] == [2.5] and options["periodic"]
+
+
+# the smooth model's bowtie folds at e/d = 1e-5 (fig12 on meshes adapted to 1e-8) and the homoclinic
+# value there (the period-2.5 orbit of the families from the Hopf points): the true deadband's to O(e/d)
+SMOOTH_BOWTIE_FOLDS = (0.6182423344, 0.3271971818, 0.4099647712, 0.3830422938, 0.3841272655)
+SMOOTH_HOMOCLINIC = 0.3661234981
+
+
+@pytest.mark.slow
+def test_the_true_deadband_bowtie_family_has_the_smooth_folds_and_homoclinic_value():
+    """Figure 12 with the true deadband (about 75 s): the bowtie LCO's segmented family (four segments,
+    crossing both corners) folds where the smooth one does at e/d = 1e-5 (to 1e-8, the fifth, on orbits
+    of period 0.94 s, to the meshes' 1e-7), and runs into the homoclinic orbit at the smooth
+    homoclinic value, to 1e-8."""
+    from flutter_casadi.studies.deadband_convergence import deadband_bowtie
+
+    bowtie = deadband_bowtie()
+    assert bowtie["bowtie_signature"] == ["inside", "below", "inside", "above"]
+    folds = [bowtie[f"bowtie_LPC{k + 1}"] for k in range(5)]
+    assert folds[:4] == pytest.approx(SMOOTH_BOWTIE_FOLDS[:4], abs=1e-8)
+    assert folds[4] == pytest.approx(SMOOTH_BOWTIE_FOLDS[4], abs=2e-7)
+    assert bowtie["HOM"] == pytest.approx(SMOOTH_HOMOCLINIC, abs=1e-8) and bowtie["HOM_period"] > 4.0

@@ -156,6 +156,7 @@ OWN_TESTS = {
     *("fig04", "fig05", "fig06", "fig07a", "fig07b", "fig08", "fig09", "fig10", "fig14", "fig18", "fig19"),
 }
 REST = {  # name: a line replaced (fig15: NTST 30, not 80, ten minutes: its full run takes an hour)
+    "deadband_fig09": None,
     "fig11": None,
     "fig12": None,
     "fig13": None,
