@@ -41,6 +41,7 @@ holds ``G_x^T psi``) is not assembled here.
 
 from __future__ import annotations
 
+import weakref
 from functools import lru_cache, partial
 
 import casadi as ca
@@ -105,7 +106,9 @@ class CollocationAssembly:
 
     def __init__(self, system):  # a CollocationSystem
         lay = self.layout = system.layout
-        self.system = system
+        # the system owns its assembly (system.numeric); a strong reference back would make a cycle that
+        # keeps a system dropped from a cache, and its large patterns, alive until the cyclic collector runs
+        self.system = weakref.proxy(system)
         n, m, N = lay.n_states, lay.ncol, lay.ntst
         self.rows, self.cols = n * m, n * (m + 1)
         self.intervals = interval_node_indices(N, m)
@@ -283,7 +286,9 @@ class CycleBifurcationAssembly:
     def __init__(self, system):  # a CycleBifurcationSystem
         if system.kind not in ASSEMBLED:
             raise ValueError(f"no numeric assembly of the {system.kind} system")
-        self.system = system
+        # the system owns its assembly (system.numeric); a strong reference back would make a cycle that
+        # keeps a system dropped from a cache, and its large patterns, alive until the cyclic collector runs
+        self.system = weakref.proxy(system)
         lay = system.layout
         self.layout = lay
         n, m, N = lay.n_states, lay.ncol, lay.ntst
