@@ -37,8 +37,10 @@ from ..model.ode import Model
 from .collocation.floquet import floquet_multipliers
 from .collocation.mesh import Mesh, adapt_mesh, mesh_error
 from .defining_systems import CycleBifurcationSystem, folded_angle, resonance_angles
+from .homoclinic import FixedPeriodProblem, homoclinic_curve
 
 CURVE_KINDS = ("LPC", "PD", "NS")
+HOM_ADAPT_EVERY = 3  # a homoclinic curve's orbits grow long: its mesh adapted every few steps
 RESONANCES = {"R1": "1:1", "R2": "1:2", "R3": "1:3", "R4": "1:4"}
 REMESH_SHIFT = 1e-2  # the most the correction onto an adapted mesh may move T or q (relative)
 
@@ -353,28 +355,35 @@ def cycle_bifurcation_curve(
     plane: CurvePlane,
     settings: Settings | None = None,
     progress: bool = False,
-    adapt_every: int = 0,
+    adapt_every: int | None = None,
 ) -> Branch:
-    """Continue the located LPC, PD or NS ``special_point`` of the periodic ``branch`` in ``plane``.
+    """Continue the located LPC, PD, NS or HOM ``special_point`` of the periodic ``branch`` in ``plane``.
 
     ``q1``, the plane's first parameter, must be the branch's own. The curve is traced both ways from
     the point until it leaves one of the plane's ranges, closes, the corrector fails, or its cycles
     shrink onto the equilibrium (on an LPC curve a GH special point, extrapolated, ends it there).
     Points carry ``q1``, ``q2``, ``period``, ``max_NAME``/``min_NAME`` per state (and ``angle``,
     ``theta``, on NS curves), the Floquet multipliers as their spectrum and
-    ``info["critical_multiplier_error"]``. ``adapt_every``: steps between mesh adaptations (0: fixed);
+    ``info["critical_multiplier_error"]``. A HOM point's curve is its long-period orbit followed at
+    fixed period (:func:`~flutter_casadi.periodic.homoclinic.homoclinic_curve`). ``adapt_every``:
+    steps between mesh adaptations (0: the point's mesh throughout; by default 0, and 3 for HOM);
     the plane's marks are labelled UZ (each a point of the curve, corrected onto it).
     """
     free, scales = plane.free, plane.scales
-    if special_point.type not in CURVE_KINDS or special_point.u is None:
+    if special_point.type not in (*CURVE_KINDS, "HOM") or special_point.u is None:
         raise InputError(
-            f"a curve of cycles starts from an LPC, PD or NS point of a periodic branch, "
+            f"a curve of cycles starts from an LPC, PD, NS or HOM point of a periodic branch, "
             f"got {special_point.type}"
         )
     if branch.parameters[0] != free[0]:
         raise InputError(f"the first free parameter must be the branch's own, {branch.parameters[0]}")
     start = branch.points[special_point.index]
     mesh = Mesh(start.info["mesh"], start.info["ncol"])
+    if special_point.type == "HOM":
+        every = HOM_ADAPT_EVERY if adapt_every is None else adapt_every
+        fixed = FixedPeriodProblem(model, free, special_point.params, mesh, special_point.u, every)
+        return homoclinic_curve(fixed, plane, settings, progress)
+    adapt_every = adapt_every or 0
     problem = CycleBifurcationCurve(
         model, special_point.type, free, special_point.params, scales, mesh, special_point.u, adapt_every
     )

@@ -122,32 +122,19 @@ class FixedPeriodProblem(PeriodicProblem):
 
 
 def homoclinic_curve(
-    model: Model,
-    branch: Branch,
-    special_point: SpecialPoint,
-    plane: CurvePlane,
-    settings: Settings | None = None,
-    progress: bool = False,
-    adapt_every: int = 3,
+    problem: FixedPeriodProblem, plane: CurvePlane, settings: Settings | None = None, progress: bool = False
 ) -> Branch:
-    """The homoclinic curve in ``plane`` through the HOM point of the periodic ``branch``.
+    """The homoclinic curve in ``plane`` traced by the fixed-period ``problem`` from its start orbit
+    (:func:`~flutter_casadi.periodic.curves.cycle_bifurcation_curve` builds it for a HOM point).
 
-    Its long-period orbit is followed at fixed period ``T`` in both of the plane's parameters
-    ``(q1, q2)``, ``q1`` the branch's own (:class:`FixedPeriodProblem`), both ways until the curve
-    leaves a range or the corrector fails; the parameters approximate the homoclinic curve to
-    ``O(exp(-lambda T))``. The curve's kind is ``HOM``; its points carry ``q1``, ``q2``, ``period``
-    and ``max_NAME``/``min_NAME``; the plane's marks are labelled UZ. Linear scales only;
-    ``adapt_every``: steps between mesh adaptations.
+    The long-period orbit is followed at fixed period ``T`` in both of the plane's parameters
+    ``(q1, q2)``, both ways until the curve leaves a range or the corrector fails; the parameters
+    approximate the homoclinic curve to ``O(exp(-lambda T))``. The curve's kind is ``HOM``; its points
+    carry ``q1``, ``q2``, ``period`` and ``max_NAME``/``min_NAME``; the plane's marks are labelled UZ.
+    Linear scales only.
     """
-    if special_point.type != "HOM" or special_point.u is None:
-        raise InputError(f"homoclinic_curve needs a HOM point of a periodic branch, got {special_point.type}")
-    if branch.parameters[0] != plane.free[0]:
-        raise InputError(f"the first free parameter must be the branch's own, {branch.parameters[0]}")
     if plane.scales != ("linear", "linear"):
         raise InputError("homoclinic curves are continued on linear scales only")
-    point = branch.points[special_point.index]
-    mesh = Mesh(point.info["mesh"], point.info["ncol"])
-    problem = FixedPeriodProblem(model, plane.free, special_point.params, mesh, special_point.u, adapt_every)
     indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
     curve = continue_curve(

@@ -162,10 +162,9 @@ def run_curves(
 ) -> list[Branch]:
     """Every located special point of ``types`` on ``branches`` continued in ``plane``.
 
-    HB, LP, BP give :func:`~flutter_casadi.equilibria.curves.bifurcation_curve`, LPC, PD and NS
-    :func:`~flutter_casadi.periodic.curves.cycle_bifurcation_curve` (an unlocated fold starts from
-    the computed orbit beside it, see :func:`_fold_start`) and HOM
-    :func:`~flutter_casadi.periodic.homoclinic.homoclinic_curve`.
+    HB, LP, BP give :func:`~flutter_casadi.equilibria.curves.bifurcation_curve`, LPC, PD, NS and
+    HOM :func:`~flutter_casadi.periodic.curves.cycle_bifurcation_curve` (an unlocated fold starts
+    from the computed orbit beside it, see :func:`_fold_start`).
     ``within = (LO, HI)`` keeps only the points whose first parameter lies in it; ``adapt_every``: steps
     between mesh adaptations on LPC and HOM curves (0: the point's mesh throughout). Points that lie on a
     curve already computed (a mirrored branch's twin, say) are skipped.
@@ -185,15 +184,11 @@ def run_curves(
                 continue
             if any(_on_curve(sp, c, free) for c in found):
                 continue
-            if sp.type in ("LPC", "PD", "NS"):
+            if sp.type in ("LPC", "PD", "NS", "HOM"):
                 from ..periodic.curves import cycle_bifurcation_curve
 
                 start = sp if sp.data.get("located") or sp.type != "LPC" else _fold_start(b, sp)
                 curve = cycle_bifurcation_curve(model, b, start, plane, settings, progress, adapt_every)
-            elif sp.type == "HOM":
-                from ..periodic.homoclinic import homoclinic_curve
-
-                curve = homoclinic_curve(model, b, sp, plane, settings, progress, adapt_every)
             else:
                 curve = bifurcation_curve(model, sp, plane, settings, progress)
             curve.id, curve.parent = first_id + len(found), (b.id, b.special.index(sp))
