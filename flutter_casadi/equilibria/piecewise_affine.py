@@ -16,7 +16,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import ModelError
 from ..model.ode import Model
@@ -108,6 +107,8 @@ def boundary_equilibria(
         A, b = affine_form(pmodel.region(region).model, p)
         return float(pmodel.surface_values(np.linalg.solve(A, -b), p)[k])
 
+    from scipy import optimize  # here: scipy.optimize costs the command line 0.4 s to import
+
     grid = np.linspace(span[0], span[1], samples)
     found = []
     for region in pmodel.regions:
@@ -118,7 +119,9 @@ def boundary_equilibria(
             for a, b, fa, fb in zip(grid[:-1], grid[1:], values[:-1], values[1:], strict=True):
                 if not (np.isfinite(fa) and np.isfinite(fb)) or fa * fb > 0:
                     continue
-                value = brentq(lambda v, r=region.name, k=k: distance(r, k, v), a, b, xtol=1e-15, rtol=1e-15)
+                value = optimize.brentq(
+                    lambda v, r=region.name, k=k: distance(r, k, v), a, b, xtol=1e-15, rtol=1e-15
+                )
                 if abs(distance(region.name, k, value)) > 1e-6 * (abs(fa) + abs(fb)):
                     continue  # a pole: y_r jumps through infinity, not through the surface
                 p = pmodel.parameter_vector({**base, param: value})

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import InputError
 from ..model.ode import Model
@@ -124,6 +123,8 @@ def _zero_on_line(spectrum: Callable, kind: str, a: float, b: float) -> tuple[fl
     """``(t, omega)`` of the brentq zero of the ``kind`` test on ``[a, b]``; None for a jump of the
     test function or (Hopf) a neutral saddle, where the vanishing factor is a real pair."""
     test = _TESTS[kind]
+    from scipy.optimize import brentq  # here: scipy.optimize costs the command line 0.4 s to import
+
     t = brentq(lambda t: test(spectrum(t)), a, b, xtol=XTOL)
     lam = spectrum(t)
     if abs(test(lam)) > 1e-6 * (1 + np.abs(lam).max()):

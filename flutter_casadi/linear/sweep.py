@@ -9,7 +9,6 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq, linear_sum_assignment
 
 from ..errors import InputError
 from ..model.ode import Model
@@ -114,6 +113,8 @@ class Sweep(FrequencyDamping):
             seen[p] = lam[np.argmin(np.abs(lam - guess))]
             return seen[p]
 
+        from scipy.optimize import brentq  # here: scipy.optimize costs the command line 0.4 s to import
+
         root = brentq(lambda p: tracked(p).real, a, b, xtol=XTOL, rtol=4 * np.finfo(float).eps)
         lam = tracked(root)
         if abs(lam.real) > 1e-6 * (1 + abs(lam)):  # a jump of the tracking, not a crossing
@@ -147,6 +148,8 @@ def sweep(
     extrapolation of the last two steps). Modes are named by the model's ``mode_labels`` at the first
     value, or else after their dominant displacement DoF (repeats numbered ``theta``, ``theta 2``).
     """
+    from scipy import optimize  # here: scipy.optimize costs the command line 0.4 s to import
+
     model.check_param(param)
     v = parameter_values(values, f"sweep of {param!r}")
     jac, dofs = linearisation(model, params, state), dof_indices(model.states)
@@ -157,7 +160,7 @@ def sweep(
         mu, w = mode_spectrum(jac(**{param: p}), dofs)
         if k > 0:
             pred = lam[k - 1] if k == 1 else 2 * lam[k - 1] - lam[k - 2]
-            _, perm = linear_sum_assignment(_match_cost(pred, vec[k - 1], mu, w))
+            _, perm = optimize.linear_sum_assignment(_match_cost(pred, vec[k - 1], mu, w))
             mu, w = mu[perm], w[:, perm]
         lam[k], vec[k] = mu, w
     first = Modes(lam[0], vec[0], tuple(model.states))
