@@ -63,6 +63,7 @@ _EXPORTS = {
     "switched_families": "periodic.families",
     "cycle_bifurcation_curve": "periodic.curves",
     "homoclinic_curve": "periodic.homoclinic",
+    "FixedPeriodProblem": "periodic.homoclinic",
     "SegmentedOrbitProblem": "periodic.segmented",
     "continue_segmented": "periodic.segmented_families",
     "segmented_branches": "periodic.segmented_families",
