@@ -1,6 +1,7 @@
 """The figure of the smooth freeplay's convergence to the true deadband, and the command that makes it:
 
-    python -m flutter_casadi.plot.deadband_convergence [-o results/deadband-convergence] [--mesh-tol 1e-8]
+    python -m flutter_casadi.plot.deadband_convergence [-o results/deadband-convergence]
+        [--mesh-tol [FIGURE=]TOL ...] [--reuse]
 
 Top: figure 9 (K_psi = 0.3), the fold of cycles and the LCO's period and pitch extremes at
 K_theta = 0.15; bottom: figure 12 (K_psi = 0.2), the bowtie family's folds and its homoclinic value.
@@ -21,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..studies.deadband_convergence import FOLDS, MESH_TOL, convergence_study  # noqa: E402
+from ..studies.deadband_convergence import FOLDS, MESH_TOL, convergence_study, mesh_tolerances  # noqa: E402
 
 FIG09_LABELS = {
     "LPC": "fold of cycles K_theta",
@@ -85,11 +86,23 @@ def convergence_figure(result: Mapping[str, Any], path: str | Path) -> Path:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-o", "--out", default="results/deadband-convergence")
+    defaults = ", ".join(f"{k}={v:g}" for k, v in MESH_TOL.items())
     parser.add_argument(
-        "--mesh-tol", type=float, default=MESH_TOL, help="the smooth runs' mesh error (default %(default)g)"
+        "--mesh-tol",
+        action="append",
+        default=[],
+        metavar="[FIGURE=]TOL",
+        help=f"the smooth runs' mesh error, of every figure or of one (repeatable; default {defaults})",
+    )
+    parser.add_argument(
+        "--reuse", action="store_true", help="read the smooth runs already finished in the output directory"
     )
     args = parser.parse_args(argv)
-    result = convergence_study(args.out, mesh_tol=args.mesh_tol)
+    try:
+        mesh_tol = mesh_tolerances(args.mesh_tol)
+    except ValueError as exc:
+        parser.error(str(exc))
+    result = convergence_study(args.out, mesh_tol=mesh_tol, reuse=args.reuse)
     convergence_figure(result, Path(args.out) / "deadband-convergence.png")
     return 0
 

@@ -2,7 +2,7 @@
 quantities).
 
 For each ratio ``e/d`` the smooth (arctangent) model gives, from its problem files run with that
-ratio (collocation on meshes adapted to the study's ``mesh_tol``):
+ratio (collocation on meshes adapted to the study's mesh tolerance for that figure, ``MESH_TOL``):
 
 - figure 9 (K_psi = 0.3): the fold of cycles of the flutter branch, and the LCO at
   ``K_theta = 0.15`` (period, pitch extremes: event-located simulation of the smooth field, Newton on
@@ -18,6 +18,8 @@ inside, below, inside, above) and its simulation. Its bowtie family itself runs 
 orbit (its K_theta converges while the period grows, through a cascade of PD and NS points, until the
 fixed mesh no longer resolves it): its last orbit, the longest computed, gives the homoclinic value.
 The differences and their observed rates ``log(diff_i / diff_j) / log(r_i / r_j)`` are the result.
+With ``reuse``, a smooth run already on disk (the same problem file, run to its end) is read, not
+run again.
 """
 
 from __future__ import annotations
@@ -38,12 +40,16 @@ from ..periodic.segmented import SegmentedOrbitProblem
 from ..periodic.segmented_families import continue_segmented, problem_from_orbit
 from ..simulation.piecewise import EventDrivenSimulator, periodic_orbit
 from . import io
+from .problem_file import load_problem_file
 from .run import run_problem
 
 RATIOS = (1e-2, 1e-3, 1e-4, 1e-5)
 FIXED_K_THETA = 0.15
 HOMOCLINIC_PERIOD = 2.5  # s: the bowtie orbit of this period stands for the homoclinic one
-MESH_TOL = 1e-8  # the smooth runs' mesh error: at e/d = 1e-5 the corners are 1e-5 d wide
+# the smooth runs' mesh error per figure: figure 9's fold at e/d = 1e-5 (corners 1e-5 d wide) needs
+# 1e-8; figure 12's folds move by <= 1.4e-9 from 1e-7 to 1e-8 (results/fig12/refinement.md), and its
+# run at e/d = 1e-4 takes about 2 minutes at 1e-7, more than 20 minutes and 6 GB at 1e-8
+MESH_TOL = {"fig09": 1e-8, "fig12": 1e-7}
 FOLDS = 5  # the bowtie family's folds of cycles, from its start at K_theta = 0.55 to the homoclinic
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 FIG09 = {"K_psi": 0.3, "K_theta": FIXED_K_THETA}
@@ -114,34 +120,71 @@ def deadband_bowtie() -> dict[str, Any]:
     }
 
 
+def mesh_tolerances(specs: Sequence[str] = ()) -> dict[str, float]:
+    """``MESH_TOL`` with ``specs`` applied in order: ``TOL`` sets every figure's, ``FIGURE=TOL`` one."""
+    tols = dict(MESH_TOL)
+    for spec in specs:
+        name, _, value = spec.rpartition("=")
+        if name and name not in tols:
+            raise ValueError(f"{spec!r}: no figure {name!r} in the study ({', '.join(tols)})")
+        tols.update({k: float(value) for k in ([name] if name else tols)})
+    return tols
+
+
+def _problem_text(name: str, ratio: float, mesh_tol: float, *lines: str) -> str:
+    text = re.sub(r"(?m)^eps_ratio = .*$", f"eps_ratio = {ratio!r}", (PROBLEMS / f"{name}.toml").read_text())
+    keys = "\n".join([f"mesh_tol = {mesh_tol!r}", *lines])
+    return re.sub(r"(?m)^periodic = true$", f"periodic = true\n{keys}", text, count=1)
+
+
 def smooth_problem(name: str, ratio: float, out_dir: Path, mesh_tol: float, *lines: str) -> Path:
     """``problems/NAME.toml`` at ``e/d = ratio``, its cycles' meshes adapted to ``mesh_tol`` (and the
     TOML ``lines`` added to its periodic analysis), written as ``NAME-ed<ratio>.toml`` into ``out_dir``."""
-    text = re.sub(r"(?m)^eps_ratio = .*$", f"eps_ratio = {ratio!r}", (PROBLEMS / f"{name}.toml").read_text())
-    keys = "\n".join([f"mesh_tol = {mesh_tol!r}", *lines])
-    text = re.sub(r"(?m)^periodic = true$", f"periodic = true\n{keys}", text, count=1)
     path = out_dir / f"{name}-ed{ratio:g}.toml"
-    path.write_text(text)
+    path.write_text(_problem_text(name, ratio, mesh_tol, *lines))
     return path
 
 
-def smooth_run(name: str, ratio: float, out_dir: Path, mesh_tol: float, *lines: str) -> dict[str, Any]:
-    """:func:`smooth_problem` run into ``out_dir/NAME-ed<ratio>``; its summary."""
+def finished_run(path: Path) -> dict[str, Any] | None:
+    """The summary of the run of problem file ``path`` in the directory of its stem, if it ran to its
+    end (every analysis recorded, not interrupted); else None."""
+    summary_path = path.parent / path.stem / "summary.json"
+    if not summary_path.is_file():
+        return None
+    summary = json.loads(summary_path.read_text())
+    analyses = load_problem_file(path).analyses
+    done = {record["id"] for record in summary.get("analyses", [])} >= {a.id for a in analyses}
+    return summary if done and not summary.get("interrupted") else None
+
+
+def smooth_run(
+    name: str, ratio: float, out_dir: Path, mesh_tol: float, *lines: str, reuse: bool = False
+) -> dict[str, Any]:
+    """:func:`smooth_problem` run into ``out_dir/NAME-ed<ratio>``; its summary. With ``reuse``, a
+    finished run of the same problem file there is read instead."""
+    path = out_dir / f"{name}-ed{ratio:g}.toml"
+    if reuse and path.is_file() and path.read_text() == _problem_text(name, ratio, mesh_tol, *lines):
+        summary = finished_run(path)
+        if summary is not None:
+            return summary
     path = smooth_problem(name, ratio, out_dir, mesh_tol, *lines)
     run_problem(path, out_dir / path.stem)
     return json.loads((out_dir / path.stem / "summary.json").read_text())
 
 
-def smooth_values(ratio: float, out_dir: Path, mesh_tol: float = MESH_TOL) -> dict[str, Any]:
+def smooth_values(
+    ratio: float, out_dir: Path, mesh_tol: Mapping[str, float] = MESH_TOL, reuse: bool = False
+) -> dict[str, Any]:
     """The smooth model's figure 9 fold of cycles and LCO at ``FIXED_K_THETA``, and its figure 12
-    bowtie folds and homoclinic value, at ``e/d = ratio``."""
-    summary = smooth_run("fig09", ratio, out_dir, mesh_tol)
+    bowtie folds and homoclinic value, at ``e/d = ratio`` (``mesh_tol``: each figure's)."""
+    summary = smooth_run("fig09", ratio, out_dir, mesh_tol["fig09"], reuse=reuse)
     cycles = [b for b in summary["branches"] if b["kind"] == "periodic"]
     folds = [s["params"]["K_theta"] for b in cycles for s in b["special_points"] if s["type"] == "LPC"]
     smooth = basic_freeplay()
     sectioned = deadband_model("smooth-sectioned", lambda side: smooth, "theta", "delta")
     lco = _lco(sectioned, {**FIG09, "eps_ratio": ratio})
-    summary = smooth_run("fig12", ratio, out_dir, mesh_tol, f"period_marks = [{HOMOCLINIC_PERIOD!r}]")
+    marks = f"period_marks = [{HOMOCLINIC_PERIOD!r}]"
+    summary = smooth_run("fig12", ratio, out_dir, mesh_tol["fig12"], marks, reuse=reuse)
     cycles = [b for b in summary["branches"] if b["kind"] == "periodic"]
     (bowtie,) = [b for b in cycles if b["parent"] is None]
     points = bowtie["special_points"]
@@ -169,20 +212,24 @@ def observed_rates(ratios: Sequence[float], differences: Sequence[float]) -> lis
 
 
 def convergence_study(
-    out_dir: str | Path, ratios: Sequence[float] = RATIOS, mesh_tol: float = MESH_TOL
+    out_dir: str | Path,
+    ratios: Sequence[float] = RATIOS,
+    mesh_tol: Mapping[str, float] = MESH_TOL,
+    reuse: bool = False,
 ) -> dict[str, Any]:
     """Smooth against true deadband for each ratio, the smooth runs' cycles on meshes adapted to
-    ``mesh_tol``; writes ``convergence.json`` into ``out_dir``."""
+    ``mesh_tol`` (by figure, ``MESH_TOL``'s keys; ``reuse``: finished runs are read); writes
+    ``convergence.json`` into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sharp = {**deadband_values(), **deadband_bowtie()}
-    rows = [smooth_values(r, out, mesh_tol) for r in ratios]
+    rows = [smooth_values(r, out, mesh_tol, reuse) for r in ratios]
     differences = {k: [row.get(k, np.nan) - sharp.get(k, np.nan) for row in rows] for k in KEYS}
     result = {
         "ratios": list(ratios),
         "fixed_K_theta": FIXED_K_THETA,
         "homoclinic_period": HOMOCLINIC_PERIOD,
-        "mesh_tol": mesh_tol,
+        "mesh_tol": dict(mesh_tol),
         "deadband": sharp,
         "smooth": rows,
         "differences": differences,

@@ -34,6 +34,32 @@ def test_smooth_problems_are_the_figures_at_the_ratio_and_mesh_tolerance(tmp_pat
     assert options["mesh_tol"] == 1e-8 and options["period_marks"] == [2.5] and options["periodic"]
 
 
+def test_mesh_tolerances_by_figure():
+    from flutter_casadi.studies.deadband_convergence import MESH_TOL, mesh_tolerances
+
+    assert mesh_tolerances() == MESH_TOL == {"fig09": 1e-8, "fig12": 1e-7}
+    assert mesh_tolerances(["1e-6", "fig12=1e-8"]) == {"fig09": 1e-6, "fig12": 1e-8}
+    with pytest.raises(ValueError, match="fig13"):
+        mesh_tolerances(["fig13=1e-7"])
+
+
+def test_a_finished_smooth_run_of_the_same_file_is_reused(tmp_path, monkeypatch):
+    import json
+
+    from flutter_casadi.studies import deadband_convergence as study
+
+    path = study.smooth_problem("fig12", 1e-3, tmp_path, 1e-7)
+    (tmp_path / path.stem).mkdir()
+    summary = {"analyses": [{"id": "zero"}, {"id": "equilibria"}], "branches": []}
+    (tmp_path / path.stem / "summary.json").write_text(json.dumps(summary))
+    monkeypatch.setattr(study, "run_problem", lambda *args: pytest.fail("ran again"))
+    assert study.smooth_run("fig12", 1e-3, tmp_path, 1e-7, reuse=True) == summary
+    (tmp_path / path.stem / "summary.json").write_text(json.dumps({**summary, "interrupted": True}))
+    assert study.finished_run(path) is None
+    with pytest.raises(pytest.fail.Exception, match="ran again"):  # another tolerance: another file
+        study.smooth_run("fig12", 1e-3, tmp_path, 1e-8, reuse=True)
+
+
 # the smooth model's bowtie folds at e/d = 1e-5 (fig12 on meshes adapted to 1e-8) and the homoclinic
 # value there (the period-2.5 orbit of the families from the Hopf points): the true deadband's to O(e/d)
 SMOOTH_BOWTIE_FOLDS = (0.6182423344, 0.3271971818, 0.4099647712, 0.3830422938, 0.3841272655)
