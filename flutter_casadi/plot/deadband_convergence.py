@@ -1,7 +1,7 @@
 """The figure of the smooth freeplay's convergence to the true deadband, and the command that makes it:
 
     python -m flutter_casadi.plot.deadband_convergence [-o results/deadband-convergence]
-        [--mesh-tol [FIGURE=]TOL ...] [--reuse]
+        [--mesh-tol [FIGURE[@RATIO]=]TOL ...] [--reuse]
 
 Top: figure 9 (K_psi = 0.3), the fold of cycles and the LCO's period and pitch extremes at
 K_theta = 0.15; bottom: figure 12 (K_psi = 0.2), the bowtie family's folds and its homoclinic value.
@@ -91,8 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         "--mesh-tol",
         action="append",
         default=[],
-        metavar="[FIGURE=]TOL",
-        help=f"the smooth runs' mesh error, of every figure or of one (repeatable; default {defaults})",
+        metavar="[FIGURE[@RATIO]=]TOL",
+        help=f"the smooth runs' mesh error: every figure's, one's, or one's at one e/d (default {defaults})",
     )
     parser.add_argument(
         "--reuse", action="store_true", help="read the smooth runs already finished in the output directory"

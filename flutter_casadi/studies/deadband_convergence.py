@@ -2,7 +2,8 @@
 quantities).
 
 For each ratio ``e/d`` the smooth (arctangent) model gives, from its problem files run with that
-ratio (collocation on meshes adapted to the study's mesh tolerance for that figure, ``MESH_TOL``):
+ratio (collocation on meshes adapted to the study's mesh tolerance for that figure and ratio,
+``MESH_TOL``):
 
 - figure 9 (K_psi = 0.3): the fold of cycles of the flutter branch, and the LCO at
   ``K_theta = 0.15`` (period, pitch extremes: event-located simulation of the smooth field, Newton on
@@ -17,7 +18,9 @@ The true deadband gives the same quantities from its segmented-orbit families
 inside, below, inside, above) and its simulation. Its bowtie family itself runs into the homoclinic
 orbit (its K_theta converges while the period grows, through a cascade of PD and NS points, until the
 fixed mesh no longer resolves it): its last orbit, the longest computed, gives the homoclinic value.
-The differences and their observed rates ``log(diff_i / diff_j) / log(r_i / r_j)`` are the result.
+The differences and their observed rates ``log(diff_i / diff_j) / log(r_i / r_j)`` are the result,
+with each smooth fold's ``error``: the change its location on a mesh of twice the intervals made
+(None where it was not located there).
 With ``reuse``, a smooth run already on disk (the same problem file, run to its end) is read, not
 run again.
 """
@@ -46,10 +49,11 @@ from .run import run_problem
 RATIOS = (1e-2, 1e-3, 1e-4, 1e-5)
 FIXED_K_THETA = 0.15
 HOMOCLINIC_PERIOD = 2.5  # s: the bowtie orbit of this period stands for the homoclinic one
-# the smooth runs' mesh error per figure: figure 9's fold at e/d = 1e-5 (corners 1e-5 d wide) needs
-# 1e-8; figure 12's folds move by <= 1.4e-9 from 1e-7 to 1e-8 (results/fig12/refinement.md), and its
-# run at e/d = 1e-4 takes about 2 minutes at 1e-7, more than 20 minutes and 6 GB at 1e-8
-MESH_TOL = {"fig09": 1e-8, "fig12": 1e-7}
+FIGURES = ("fig09", "fig12")
+# the smooth runs' mesh error by figure (FIGURE@RATIO: at one e/d): figure 9's fold at e/d = 1e-5
+# (corners 1e-5 d wide) needs 1e-8; figure 12's folds at 1e-4 move by <= 1.4e-9 from 1e-7 to 1e-8
+# (results/fig12/refinement.md), where 1e-8 ran past 20 minutes and 6 GB, and at 1e-5 need 1e-8
+MESH_TOL = {"fig09": 1e-8, "fig12": 1e-7, "fig12@1e-05": 1e-8}
 FOLDS = 5  # the bowtie family's folds of cycles, from its start at K_theta = 0.55 to the homoclinic
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 FIG09 = {"K_psi": 0.3, "K_theta": FIXED_K_THETA}
@@ -121,14 +125,25 @@ def deadband_bowtie() -> dict[str, Any]:
 
 
 def mesh_tolerances(specs: Sequence[str] = ()) -> dict[str, float]:
-    """``MESH_TOL`` with ``specs`` applied in order: ``TOL`` sets every figure's, ``FIGURE=TOL`` one."""
+    """``MESH_TOL`` with ``specs`` applied in order: ``TOL`` sets every figure's at every ratio,
+    ``FIGURE=TOL`` one figure's at every ratio, ``FIGURE@RATIO=TOL`` one figure's at one ratio."""
     tols = dict(MESH_TOL)
     for spec in specs:
-        name, _, value = spec.rpartition("=")
-        if name and name not in tols:
-            raise ValueError(f"{spec!r}: no figure {name!r} in the study ({', '.join(tols)})")
-        tols.update({k: float(value) for k in ([name] if name else tols)})
+        key, _, value = spec.rpartition("=")
+        name, at, ratio = key.partition("@")
+        if key and name not in FIGURES:
+            raise ValueError(f"{spec!r}: no figure {name!r} in the study ({', '.join(FIGURES)})")
+        if at:
+            tols[f"{name}@{float(ratio):g}"] = float(value)
+            continue
+        tols = {k: v for k, v in tols.items() if key and k.partition("@")[0] != key}
+        tols.update({k: float(value) for k in ([key] if key else FIGURES)})
     return tols
+
+
+def mesh_tol_of(tols: Mapping[str, float], name: str, ratio: float) -> float:
+    """The mesh tolerance of figure ``name`` at ``e/d = ratio`` in ``tols`` (:func:`mesh_tolerances`)."""
+    return tols.get(f"{name}@{ratio:g}", tols[name])
 
 
 def _problem_text(name: str, ratio: float, mesh_tol: float, *lines: str) -> str:
@@ -176,19 +191,19 @@ def smooth_values(
     ratio: float, out_dir: Path, mesh_tol: Mapping[str, float] = MESH_TOL, reuse: bool = False
 ) -> dict[str, Any]:
     """The smooth model's figure 9 fold of cycles and LCO at ``FIXED_K_THETA``, and its figure 12
-    bowtie folds and homoclinic value, at ``e/d = ratio`` (``mesh_tol``: each figure's)."""
-    summary = smooth_run("fig09", ratio, out_dir, mesh_tol["fig09"], reuse=reuse)
+    bowtie folds and homoclinic value, at ``e/d = ratio`` (``mesh_tol``: :func:`mesh_tol_of`)."""
+    summary = smooth_run("fig09", ratio, out_dir, mesh_tol_of(mesh_tol, "fig09", ratio), reuse=reuse)
     cycles = [b for b in summary["branches"] if b["kind"] == "periodic"]
-    folds = [s["params"]["K_theta"] for b in cycles for s in b["special_points"] if s["type"] == "LPC"]
+    folds = [s for b in cycles for s in b["special_points"] if s["type"] == "LPC"]
+    fold = max(folds, key=lambda s: s["params"]["K_theta"], default=None)
     smooth = basic_freeplay()
     sectioned = deadband_model("smooth-sectioned", lambda side: smooth, "theta", "delta")
     lco = _lco(sectioned, {**FIG09, "eps_ratio": ratio})
     marks = f"period_marks = [{HOMOCLINIC_PERIOD!r}]"
-    summary = smooth_run("fig12", ratio, out_dir, mesh_tol["fig12"], marks, reuse=reuse)
+    summary = smooth_run("fig12", ratio, out_dir, mesh_tol_of(mesh_tol, "fig12", ratio), marks, reuse=reuse)
     cycles = [b for b in summary["branches"] if b["kind"] == "periodic"]
     (bowtie,) = [b for b in cycles if b["parent"] is None]
-    points = bowtie["special_points"]
-    bowtie_folds = [s["params"]["K_theta"] for s in points if s["type"] == "LPC"]
+    bowtie_folds = [s for s in bowtie["special_points"] if s["type"] == "LPC"][:FOLDS]
     hopf = [s for b in cycles if b["parent"] is not None for s in b["special_points"]]
     marked = [
         s["params"]["K_theta"]
@@ -197,9 +212,11 @@ def smooth_values(
     ]
     return {
         "eps_ratio": ratio,
-        "LPC": max(folds) if folds else float("nan"),
+        "LPC": fold["params"]["K_theta"] if fold else float("nan"),
+        "LPC_error": fold.get("error") if fold else None,
         **lco,
-        **{f"bowtie_LPC{k + 1}": value for k, value in enumerate(bowtie_folds[:FOLDS])},
+        **{f"bowtie_LPC{k + 1}": s["params"]["K_theta"] for k, s in enumerate(bowtie_folds)},
+        "bowtie_LPC_errors": [s.get("error") for s in bowtie_folds],
         "HOM": float(np.mean(marked)) if marked else float("nan"),
         "HOM_blow_up": [s["params"]["K_theta"] for s in hopf if s["type"] == "HOM"],
     }
@@ -218,8 +235,8 @@ def convergence_study(
     reuse: bool = False,
 ) -> dict[str, Any]:
     """Smooth against true deadband for each ratio, the smooth runs' cycles on meshes adapted to
-    ``mesh_tol`` (by figure, ``MESH_TOL``'s keys; ``reuse``: finished runs are read); writes
-    ``convergence.json`` into ``out_dir``."""
+    ``mesh_tol`` (by figure and ratio, :func:`mesh_tolerances`; ``reuse``: finished runs are read);
+    writes ``convergence.json`` into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sharp = {**deadband_values(), **deadband_bowtie()}
