@@ -52,8 +52,9 @@ HOMOCLINIC_PERIOD = 2.5  # s: the bowtie orbit of this period stands for the hom
 FIGURES = ("fig09", "fig12")
 # the smooth runs' mesh error by figure (FIGURE@RATIO: at one e/d): figure 9's fold at e/d = 1e-5
 # (corners 1e-5 d wide) needs 1e-8; figure 12's folds at 1e-4 move by <= 1.4e-9 from 1e-7 to 1e-8
-# (results/fig12/refinement.md), where 1e-8 ran past 20 minutes and 6 GB, and at 1e-5 need 1e-8
-MESH_TOL = {"fig09": 1e-8, "fig12": 1e-7, "fig12@1e-05": 1e-8}
+# (results/fig12/refinement.md), where 1e-8 ran past 20 minutes and 6 GB; at 1e-5 they are off by up
+# to 8e-8 at 1e-7, and at 1e-8 the fourth is not located on the refined mesh (4.8e-7 off)
+MESH_TOL = {"fig09": 1e-8, "fig12": 1e-7, "fig12@1e-05": 5e-9}
 FOLDS = 5  # the bowtie family's folds of cycles, from its start at K_theta = 0.55 to the homoclinic
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 FIG09 = {"K_psi": 0.3, "K_theta": FIXED_K_THETA}

@@ -37,8 +37,8 @@ def test_smooth_problems_are_the_figures_at_the_ratio_and_mesh_tolerance(tmp_pat
 def test_mesh_tolerances_by_figure():
     from flutter_casadi.studies.deadband_convergence import MESH_TOL, mesh_tol_of, mesh_tolerances
 
-    assert mesh_tolerances() == MESH_TOL == {"fig09": 1e-8, "fig12": 1e-7, "fig12@1e-05": 1e-8}
-    assert [mesh_tol_of(MESH_TOL, "fig12", r) for r in (1e-4, 1e-5)] == [1e-7, 1e-8]
+    assert mesh_tolerances() == MESH_TOL == {"fig09": 1e-8, "fig12": 1e-7, "fig12@1e-05": 5e-9}
+    assert [mesh_tol_of(MESH_TOL, "fig12", r) for r in (1e-4, 1e-5)] == [1e-7, 5e-9]
     assert mesh_tolerances(["1e-6", "fig12=1e-8"]) == {"fig09": 1e-6, "fig12": 1e-8}
     assert mesh_tolerances(["fig12=1e-6", "fig09@1e-4=1e-9"]) == {
         "fig09": 1e-8,
