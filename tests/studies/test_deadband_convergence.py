@@ -66,23 +66,22 @@ def test_a_finished_smooth_run_of_the_same_file_is_reused(tmp_path, monkeypatch)
         study.smooth_run("fig12", 1e-3, tmp_path, 1e-8, reuse=True)
 
 
-# the smooth model's bowtie folds at e/d = 1e-5 (fig12 on meshes adapted to 1e-8) and the homoclinic
-# value there (the period-2.5 orbit of the families from the Hopf points): the true deadband's to O(e/d)
-SMOOTH_BOWTIE_FOLDS = (0.6182423344, 0.3271971818, 0.4099647712, 0.3830422938, 0.3841272655)
-SMOOTH_HOMOCLINIC = 0.3661234981
+# the smooth model's bowtie folds at e/d = 1e-5 and the homoclinic value there (the period-2.5 orbit of
+# the families from the Hopf points), from the study (fig12 on meshes adapted to 5e-9, MESH_TOL)
+SMOOTH_BOWTIE_FOLDS = (0.6182423322, 0.3271971820, 0.4099647713, 0.3830422937, 0.3841271698)
+SMOOTH_HOMOCLINIC = 0.3661234983
 
 
 @pytest.mark.slow
 def test_the_true_deadband_bowtie_family_has_the_smooth_folds_and_homoclinic_value():
     """Figure 12 with the true deadband (about 75 s): the bowtie LCO's segmented family (four segments,
-    crossing both corners) folds where the smooth one does at e/d = 1e-5 (to 1e-8, the fifth, on orbits
-    of period 0.94 s, to the meshes' 1e-7), and runs into the homoclinic orbit at the smooth
-    homoclinic value, to 1e-8."""
+    crossing both corners) folds where the smooth one does at e/d = 1e-5, and runs into the homoclinic
+    orbit at the smooth homoclinic value, each to 2e-9 (the study's differences there: 1e-10 to
+    1.1e-9)."""
     from flutter_casadi.studies.deadband_convergence import deadband_bowtie
 
     bowtie = deadband_bowtie()
     assert bowtie["bowtie_signature"] == ["inside", "below", "inside", "above"]
     folds = [bowtie[f"bowtie_LPC{k + 1}"] for k in range(5)]
-    assert folds[:4] == pytest.approx(SMOOTH_BOWTIE_FOLDS[:4], abs=1e-8)
-    assert folds[4] == pytest.approx(SMOOTH_BOWTIE_FOLDS[4], abs=2e-7)
-    assert bowtie["HOM"] == pytest.approx(SMOOTH_HOMOCLINIC, abs=1e-8) and bowtie["HOM_period"] > 4.0
+    assert folds == pytest.approx(SMOOTH_BOWTIE_FOLDS, abs=2e-9)
+    assert bowtie["HOM"] == pytest.approx(SMOOTH_HOMOCLINIC, abs=2e-9) and bowtie["HOM_period"] > 4.0
