@@ -34,23 +34,54 @@ def test_smooth_problems_are_the_figures_at_the_ratio_and_mesh_tolerance(tmp_pat
     assert options["mesh_tol"] == 1e-8 and options["period_marks"] == [2.5] and options["periodic"]
 
 
-# the smooth model's bowtie folds at e/d = 1e-5 (fig12 on meshes adapted to 1e-8) and the homoclinic
-# value there (the period-2.5 orbit of the families from the Hopf points): the true deadband's to O(e/d)
-SMOOTH_BOWTIE_FOLDS = (0.6182423344, 0.3271971818, 0.4099647712, 0.3830422938, 0.3841272655)
-SMOOTH_HOMOCLINIC = 0.3661234981
+def test_mesh_tolerances_by_figure():
+    from flutter_casadi.studies.deadband_convergence import MESH_TOL, mesh_tol_of, mesh_tolerances
+
+    assert mesh_tolerances() == MESH_TOL == {"fig09": 1e-8, "fig12": 1e-7, "fig12@1e-05": 5e-9}
+    assert [mesh_tol_of(MESH_TOL, "fig12", r) for r in (1e-4, 1e-5)] == [1e-7, 5e-9]
+    assert mesh_tolerances(["1e-6", "fig12=1e-8"]) == {"fig09": 1e-6, "fig12": 1e-8}
+    assert mesh_tolerances(["fig12=1e-6", "fig09@1e-4=1e-9"]) == {
+        "fig09": 1e-8,
+        "fig12": 1e-6,
+        "fig09@0.0001": 1e-9,
+    }
+    with pytest.raises(ValueError, match="fig13"):
+        mesh_tolerances(["fig13=1e-7"])
+
+
+def test_a_finished_smooth_run_of_the_same_file_is_reused(tmp_path, monkeypatch):
+    import json
+
+    from flutter_casadi.studies import deadband_convergence as study
+
+    path = study.smooth_problem("fig12", 1e-3, tmp_path, 1e-7)
+    (tmp_path / path.stem).mkdir()
+    summary = {"analyses": [{"id": "zero"}, {"id": "equilibria"}], "branches": []}
+    (tmp_path / path.stem / "summary.json").write_text(json.dumps(summary))
+    monkeypatch.setattr(study, "run_problem", lambda *args: pytest.fail("ran again"))
+    assert study.smooth_run("fig12", 1e-3, tmp_path, 1e-7, reuse=True) == summary
+    (tmp_path / path.stem / "summary.json").write_text(json.dumps({**summary, "interrupted": True}))
+    assert study.finished_run(path) is None
+    with pytest.raises(pytest.fail.Exception, match="ran again"):  # another tolerance: another file
+        study.smooth_run("fig12", 1e-3, tmp_path, 1e-8, reuse=True)
+
+
+# the smooth model's bowtie folds at e/d = 1e-5 and the homoclinic value there (the period-2.5 orbit of
+# the families from the Hopf points), from the study (fig12 on meshes adapted to 5e-9, MESH_TOL)
+SMOOTH_BOWTIE_FOLDS = (0.6182423322, 0.3271971820, 0.4099647713, 0.3830422937, 0.3841271698)
+SMOOTH_HOMOCLINIC = 0.3661234983
 
 
 @pytest.mark.slow
 def test_the_true_deadband_bowtie_family_has_the_smooth_folds_and_homoclinic_value():
     """Figure 12 with the true deadband (about 75 s): the bowtie LCO's segmented family (four segments,
-    crossing both corners) folds where the smooth one does at e/d = 1e-5 (to 1e-8, the fifth, on orbits
-    of period 0.94 s, to the meshes' 1e-7), and runs into the homoclinic orbit at the smooth
-    homoclinic value, to 1e-8."""
+    crossing both corners) folds where the smooth one does at e/d = 1e-5, and runs into the homoclinic
+    orbit at the smooth homoclinic value, each to 2e-9 (the study's differences there: 1e-10 to
+    1.1e-9)."""
     from flutter_casadi.studies.deadband_convergence import deadband_bowtie
 
     bowtie = deadband_bowtie()
     assert bowtie["bowtie_signature"] == ["inside", "below", "inside", "above"]
     folds = [bowtie[f"bowtie_LPC{k + 1}"] for k in range(5)]
-    assert folds[:4] == pytest.approx(SMOOTH_BOWTIE_FOLDS[:4], abs=1e-8)
-    assert folds[4] == pytest.approx(SMOOTH_BOWTIE_FOLDS[4], abs=2e-7)
-    assert bowtie["HOM"] == pytest.approx(SMOOTH_HOMOCLINIC, abs=1e-8) and bowtie["HOM_period"] > 4.0
+    assert folds == pytest.approx(SMOOTH_BOWTIE_FOLDS, abs=2e-9)
+    assert bowtie["HOM"] == pytest.approx(SMOOTH_HOMOCLINIC, abs=2e-9) and bowtie["HOM_period"] > 4.0
