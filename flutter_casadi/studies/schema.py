@@ -262,6 +262,7 @@ COMMON = {
     "params": Key(_table, "overrides for this analysis only", default={}),
 }
 STATE = Key(_numbers, "equilibrium to linearise about (default: the origin)")
+SETTINGS = Key(_table, "continuation Settings fields (ds, ds_max, max_steps, ...)", default={})
 HYBRID_START = (
     "{state, t_end}: the event-driven simulation whose periodic orbit after t_end gives the signature "
     "and the start of a family (or a list of them)"
@@ -340,7 +341,7 @@ KINDS: dict[str, dict[str, Key]] = {
             "of a time integration (monodromy.json)",
             default=False,
         ),
-        "settings": Key(_table, "continuation Settings fields (ds, ds_max, max_steps, ...)", default={}),
+        "settings": SETTINGS,
     },
     "simulate": {
         "start": Key(_numbers, "initial state", required=True),
@@ -390,7 +391,7 @@ KINDS: dict[str, dict[str, Key]] = {
         "adapt_every": Key(
             _index, "LPC and HOM curves: steps between mesh adaptations (0: fixed)", default=0
         ),
-        "settings": Key(_table, "continuation Settings fields (ds, ds_max, max_steps, ...)", default={}),
+        "settings": SETTINGS,
     },
     "segmented": {
         "param": Key(_string, "the continued parameter", required=True),
@@ -403,7 +404,7 @@ KINDS: dict[str, dict[str, Key]] = {
         ),
         "intervals": Key(_positive_int, "collocation mesh intervals per segment", default=20),
         "ncol": Key(_positive_int, "Gauss collocation points per interval", default=4),
-        "settings": Key(_table, "continuation Settings fields (ds, ds_max, max_steps, ...)", default={}),
+        "settings": SETTINGS,
     },
     "unsafe": {
         "source": Key(
