@@ -175,10 +175,7 @@ def _exit_at_once() -> None:
 
 
 def _first(signum: int, frame) -> None:
-    global _requested
-    if _requested is not None:
-        _again(signum, frame)
-    _requested = signum
+    _record(signum, frame)
     raise KeyboardInterrupt
 
 
