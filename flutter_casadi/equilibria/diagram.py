@@ -17,7 +17,7 @@ from ..core.scales import check_scale, to_internal
 from ..core.switching import branch_point_directions
 from ..errors import ConvergenceError, InputError
 from ..model.ode import Model
-from .problem import EquilibriumProblem, find_equilibrium, is_odd
+from .problem import EquilibriumProblem, find_equilibrium
 
 
 def equilibrium_branches(
@@ -77,7 +77,7 @@ def equilibrium_branches(
     e[n] = 1.0
     q0 = to_internal(p0, scale)
     starts = [np.concatenate([y0, [q0]])]
-    if mirror and np.max(np.abs(y0)) > 1e-12 and is_odd(model, problem.params):
+    if mirror and np.max(np.abs(y0)) > 1e-12 and model.is_odd(problem.params):
         starts.append(np.concatenate([-y0, [q0]]))
     branches: list[Branch] = []
     with interrupt.partial():  # a signal between branches keeps those traced

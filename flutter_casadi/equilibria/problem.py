@@ -178,15 +178,3 @@ def find_equilibrium(model: Model, params: Mapping[str, float], guess: Sequence[
         return newton(jacobian_function(F), guess, residual_tol=1e-12, step_tol=1e-14, max_iter=50).x
     except ConvergenceError as exc:
         raise ConvergenceError(f"no equilibrium found from the start {start}: {exc}") from None
-
-
-def is_odd(model: Model, params: Mapping[str, float], trials: int = 3) -> bool:
-    """Whether ``f(-y, p) = -f(y, p)`` (Z2 symmetry), checked at random states."""
-    rng = np.random.default_rng(0)
-    p = model.parameter_vector(params)
-    for _ in range(trials):
-        y = rng.normal(size=model.n_states) * 0.1
-        a, b = model(y, p), model(-y, p)
-        if not np.allclose(a, -b, rtol=1e-10, atol=1e-12):
-            return False
-    return True

@@ -135,6 +135,16 @@ class Model:
         """Evaluate ``f(y, p)`` numerically."""
         return np.asarray(self.function(y, p)).ravel()
 
+    def is_odd(self, params: Mapping[str, float] | None = None, trials: int = 3) -> bool:
+        """Whether ``f(-y, p) = -f(y, p)`` (Z2 symmetry) at ``params``, checked at random states."""
+        rng = np.random.default_rng(0)
+        p = self.parameter_vector(params)
+        for _ in range(trials):
+            y = rng.normal(size=self.n_states) * 0.1
+            if not np.allclose(self(y, p), -self(-y, p), rtol=1e-10, atol=1e-12):
+                return False
+        return True
+
 
 def named_index(model: str, what: str, names: Sequence[str], name: str) -> int:
     """Index of ``name`` among ``names`` (a model's states or parameters); :class:`ModelError`

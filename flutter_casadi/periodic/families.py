@@ -14,6 +14,7 @@ system did not converge) are listed in ``branch.notes``.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from contextlib import suppress
 
 import numpy as np
 
@@ -27,6 +28,7 @@ from ..model.ode import Model
 from .collocation.mesh import Mesh
 from .problem import MESH_TOL, TAIL_TOL, PeriodicProblem
 from .switching import crossing_family, period_doubled, settled_orbit
+from .symmetry import MirrorError, mirror_family
 
 HOM_RATIO = 10.0  # past this many times its first orbit's period, a family whose parameter converged ends
 HOM_LIMIT = 1000.0  # a family whose period exceeds this many times its first orbit's ends at HOM
@@ -76,8 +78,10 @@ def periodic_branches(
     ``period_marks`` are periods labelled UZ on every family (with ``marks``, the parameter's).
     """
     found: list[Branch] = []
-    problems: list[PeriodicProblem] = []
+    problems: list[PeriodicProblem | None] = []  # None: a mirror image, switched as its original is
     hopf = [(eq, k, hb) for eq in branches if eq.kind == "equilibrium" for k, hb in enumerate(eq.special)]
+    origins: list[tuple[SpecialPoint, int]] = []  # the Hopf point of each family from one, its index
+    twins: dict[int, int] = {}  # index of a mirrored family -> index of its original
     with interrupt.partial():  # a signal between families keeps those traced
         for eq, k, hb in hopf:
             if interrupt.stopping(found):
@@ -86,6 +90,15 @@ def periodic_branches(
                 continue
             if any(_ends_at(b, hb, param, lo, hi, scale) for b in found if b.parent and b.parent[0] == eq.id):
                 continue
+            twin = next((j for h, j in origins if _mirror_points(h, hb) and model.is_odd(hb.params)), None)
+            if twin is not None and problems[twin] is not None:
+                with suppress(MirrorError):  # else computed as any other
+                    branch = mirror_family(found[twin], problems[twin])
+                    branch.parent = (eq.id, k)
+                    twins[len(found)] = twin
+                    found.append(branch)
+                    problems.append(None)
+                    continue
             problem = _first_orbit(
                 model, {**(params or {}), **hb.params}, param, hb, amplitude, ntst, ncol, scale
             )
@@ -102,6 +115,7 @@ def periodic_branches(
                 progress=f"cycles from HB {k}" if progress else None,
             )
             branch.parent = (eq.id, k)
+            origins.append((hb, len(found)))
             found.append(branch)
             problems.append(problem)
         for n, start in enumerate(orbit_starts):
@@ -116,14 +130,53 @@ def periodic_branches(
         if switch_cycles and not interrupt.stopping(found):
             first = max((b.id for b in branches), default=-1) + 1
             types = ("PD", "BPC") if period_doubling else ("BPC",)
-            found += switched_families(
+            children = switched_families(
                 problems, found, lo, hi, marks, settings, first, max_families - len(found), types, progress
             )
+            found += _with_mirrored_children(found, problems, children, twins, first, max_families)
     return found
 
 
+def _mirror_points(a: SpecialPoint, b: SpecialPoint) -> bool:
+    """Whether Hopf points ``a`` and ``b`` are mirror images: equal parameters, opposite states off 0."""
+    x, y = np.ravel(a.state), np.ravel(b.state)
+    same = all(np.isclose(a.params[n], b.params.get(n, np.nan), rtol=1e-12, atol=1e-14) for n in a.params)
+    return same and np.max(np.abs(x)) > 1e-12 and bool(np.allclose(x, -y, rtol=1e-9, atol=1e-14))
+
+
+def _with_mirrored_children(
+    families: Sequence[Branch],
+    problems: Sequence[PeriodicProblem | None],
+    children: list[Branch],
+    twins: Mapping[int, int],
+    first: int,
+    limit: int,
+) -> list[Branch]:
+    """``children`` (ids from ``first + len(families)``) and the mirror image of each descending from
+    an original of ``twins`` (mirrored family index -> original index), taken by symmetry as the
+    twin's own switches, up to ``limit`` families in all. Each image is checked with the original's
+    problem (one model and parameter set); a child whose image is no orbit is left without one."""
+    images = {first + j: (first + i, problems[j]) for i, j in twins.items()}  # original id -> image id
+    out = list(children)
+    for n, child in enumerate(children):
+        if len(families) + len(out) >= limit:
+            break
+        if child.parent is None or child.parent[0] not in images:
+            continue
+        parent, problem = images[child.parent[0]]
+        try:
+            image = mirror_family(child, problem)
+        except MirrorError as exc:
+            child.notes.append(f"its mirror image not taken: {exc}")
+            continue
+        image.parent = (parent, child.parent[1])
+        images[first + len(families) + n] = (first + len(families) + len(out), problem)
+        out.append(image)
+    return out
+
+
 def switched_families(
-    problems: Sequence[PeriodicProblem],
+    problems: Sequence[PeriodicProblem | None],
     families: Sequence[Branch],
     lo: float,
     hi: float,
@@ -135,7 +188,8 @@ def switched_families(
     progress: bool = False,
 ) -> list[Branch]:
     """The families born at the located special points of ``types`` (PD, BPC) of ``families`` (each
-    computed with the matching one of ``problems``), and at theirs in turn, up to ``limit`` families.
+    computed with the matching one of ``problems``; None: not switched), and at theirs in turn, up to
+    ``limit`` families.
     A switch that fails gives a branch of its start alone, ended ``not_started`` with the reason
     (``progress``: a bar per family on a terminal).
 
@@ -146,7 +200,8 @@ def switched_families(
     ``first_id``, ``first_id + 1``, ... in order (the new ones follow them).
     """
     ids = {id(b): first_id + k for k, b in enumerate(families)}
-    queue = [(b, p, s) for b, p in zip(families, problems, strict=True) for s in b.special_of(*types)]
+    pairs = [(b, p) for b, p in zip(families, problems, strict=True) if p is not None]
+    queue = [(b, p, s) for b, p in pairs for s in b.special_of(*types)]
     found: list[Branch] = []
     with interrupt.partial():  # a signal between families keeps those traced
         while queue and len(found) < limit and not interrupt.stopping(found):
