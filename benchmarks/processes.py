@@ -43,6 +43,8 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from benchmarks.timing import Row, progress
 
 REPOSITORY = Path(__file__).resolve().parent.parent
@@ -111,6 +113,7 @@ COMMANDS = [
         ],
     ),  # fmt: skip
     Command("figure 9 problem file (run problems/fig09.toml)", ["run", "problems/fig09.toml"]),
+    Command("figure 12 problem file (run problems/fig12.toml)", ["run", "problems/fig12.toml"]),
     Command(
         "AUTO demo ab at B = 17 (tests/demos), defaults",
         [
@@ -197,8 +200,21 @@ def _demo_accuracy(demo: str, out: Path) -> str:
     return f"{passed} of {len(results)} published points within their tolerances (tests/demos/reference.toml)"
 
 
+# figure 12's folds of cycles located at mesh_tol 1e-8 (results/fig12/refinement.md): the two Hopf
+# family folds and the bowtie's five
+FIG12_FOLDS = (
+    0.3362390814, 0.3119561734, 0.6182423429, 0.3271971962, 0.4099648317, 0.3830423622, 0.3841272411,
+)  # fmt: skip
+
+
 def _accuracy(command: Command, specials: list[dict]) -> str:
     periodic = [s for s in specials if s["kind"] == "periodic"]
+    if command.argv[-1].endswith("fig12.toml"):
+        lpcs = np.array([s["params"]["K_theta"] for s in periodic if s["type"] == "LPC"])
+        if not lpcs.size:
+            return "no LPC found"
+        error = max(float(np.min(np.abs(lpcs - v))) for v in FIG12_FOLDS)
+        return f"folds to {error:.1e} in K_theta (vs the same located at mesh_tol 1e-8)"
     if command.argv[1].endswith(":ab"):
         hb = [s["params"].get("p1", s["params"].get("_first")) for s in specials if s["type"] == "HB"]
         hom = [s["params"].get("p1", s["params"].get("_first")) for s in periodic if s["type"] == "HOM"]
