@@ -103,6 +103,12 @@ class Model:
             "jac_f", [y, p], [ca.jacobian(f, y), ca.jacobian(f, p)], ["y", "p"], ["f_y", "f_p"]
         )
 
+    @cached_property
+    def divergence(self) -> ca.Function:
+        """``tr f_y(y, p)``, the divergence of the vector field (columns of ``y`` are evaluated each)."""
+        y, p = self.symbols
+        return ca.Function("div_f", [y, p], [ca.trace(ca.jacobian(self.expression, y))], ["y", "p"], ["div"])
+
     def parameter_vector(self, overrides: Mapping[str, float] | None = None) -> np.ndarray:
         """The vector ``p`` in ``params`` order: datum values with ``overrides`` applied."""
         values = dict(self.params)

@@ -42,7 +42,7 @@ from ..core.scales import check_scale, natural_expression, to_internal, to_natur
 from ..core.sparse import determinant_sign, log_determinant, solve_sparse, unit
 from ..errors import ConvergenceError, InputError, SingularSolutionError
 from ..model.ode import Model
-from .collocation.floquet import floquet_multipliers, trivial_index
+from .collocation.floquet import floquet_multipliers, liouville_product, trivial_index
 from .collocation.mesh import Mesh, adapt_mesh, defect_errors, required_intervals
 from .collocation.system import CollocationSystem, OrbitLayout
 from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle
@@ -446,13 +446,31 @@ class PeriodicProblem(ContinuationProblem):
 
     # --- output ------------------------------------------------------------------------------
     def multipliers(self, u: np.ndarray) -> np.ndarray:
-        """The Floquet multipliers of orbit ``u``, by decreasing modulus."""
-        return floquet_multipliers(self.system.jacobian_blocks(u, self.data()), self.layout.n_states)
+        """The Floquet multipliers of orbit ``u``, by decreasing modulus (:meth:`floquet`)."""
+        return self.floquet(u)[0]
+
+    def floquet(self, u: np.ndarray) -> tuple[np.ndarray, float]:
+        """The Floquet multipliers of orbit ``u`` (by decreasing modulus) and the error of the trivial
+        one as the periodic Schur form of the collocation's transfer matrices computes it (the
+        discretisation's accuracy). For a planar system the multipliers are ``1`` and Liouville's
+        ``exp(int_0^T tr f_y dt)`` (their product), a quadrature that stays accurate where the
+        monodromy matrix does not (a canard's repelling stretches amplify its errors by ``e^T``)."""
+        n = self.layout.n_states
+        mu = floquet_multipliers(self.system.jacobian_blocks(u, self.data()), n)
+        error = float(abs(mu[trivial_index(mu)] - 1.0))
+        if n == 2:
+            product = liouville_product(self.mesh, self.layout.profile_of(u), float(u[self.layout.period]),
+                                        self.model.divergence, self._natural_parameters(u))  # fmt: skip
+            mu = np.array(sorted([1.0, product], key=abs, reverse=True), dtype=complex)
+        return mu, error
+
+    def _natural_parameters(self, u: np.ndarray) -> np.ndarray:
+        return self.model.parameter_vector({**self.params, self.parameters[0]: self.natural(u)})
 
     def orbit_data(self, u: np.ndarray) -> dict:
         """Period, max/min per state, multipliers, stability and the accuracy diagnostics of ``u``."""
         profile = self.layout.profile_of(u)
-        mu = self.multipliers(u)
+        mu, trivial_error = self.floquet(u)
         k = trivial_index(mu)
         others = np.delete(mu, k)
         hi, lo = self.mesh.extrema(profile)
@@ -462,7 +480,7 @@ class PeriodicProblem(ContinuationProblem):
             "min": dict(zip(self.state_names, map(float, lo), strict=True)),
             "multipliers": mu,
             "stable": bool(np.all(np.abs(others) < 1.0)),
-            "trivial_multiplier_error": float(abs(mu[k] - 1.0)),
+            "trivial_multiplier_error": trivial_error,
             "mesh_error": float(np.max(self.interval_errors(u))),
         }
 
@@ -547,8 +565,11 @@ class PeriodicProblem(ContinuationProblem):
     def test_functions(self, point: Point, tangent: np.ndarray) -> dict[str, float]:
         mu = np.delete(point.spectrum, trivial_index(point.spectrum))
         real = mu[mu.imag == 0].real
+        fold = float(tangent[self.parameter_index])
+        if self.layout.n_states == 2:  # the other multiplier crosses 1 at a fold (and nowhere else)
+            fold = float(np.log(max(abs(mu[0]), np.finfo(float).tiny)))  # clear where the tangent's is 1e-11
         return {
-            "LPC": float(tangent[self.parameter_index]),
+            "LPC": fold,
             "PD": _signed_mean(1.0 + real),
             "NS": _signed_mean(*_pair_products(mu)),
             "BPC": float(point.info.get("augmented_det_sign", np.nan)),
@@ -614,11 +635,13 @@ class PeriodicProblem(ContinuationProblem):
         failures = []
         starts = ["chord", "secant search", "secant search a step earlier"]
         starts += ["point after", "point before"] if name == "LPC" else []
+        between = None  # the first start: the orbit on the branch between the two points
         for how in starts:
             x0 = self._location_start(name, how, ua, ub, fraction)
             if x0 is None:
                 failures.append(f"no start from the {how}")
                 continue
+            between = x0 if between is None else between
             event, why, singular = self._solve_defining_system(name, x0, step)
             if singular:  # every start reaches the same degenerate solution set
                 failures.append(f"from the {how}: {why}")
@@ -629,6 +652,12 @@ class PeriodicProblem(ContinuationProblem):
                 event.data["started_from"] = how
                 return event
             failures.append(f"from the {how}: {why}")
+        if name == "LPC" and between is not None and not self._shrunk(between, ua, ub):
+            # the tangent's parameter component changed sign: a fold whatever its system does (on a
+            # canard its defining system is as ill-conditioned as the orbit's e^T sensitivity)
+            kept = f"{where} not located, kept at the orbit between its points: "
+            self.dropped.append(kept + "; ".join(failures))
+            return Event(name, between, False, {})
         self.dropped.append(f"{where} dropped: " + "; ".join(failures))
         return None
 

@@ -32,7 +32,7 @@ def test_the_mirrored_family_is_the_family_computed_from_the_mirrored_hopf_point
     both = periodic_branches(model, eq, "mu", 0.0, 2.0, marks=[0.9])
     (computed,) = periodic_branches(model, eq[1:], "mu", 0.0, 2.0, marks=[0.9])
     image = both[1]
-    assert "mirror image" in image.notes[-1] and "mirror image" not in computed.notes[-1]
+    assert "mirror image" in image.notes[-1] and not any("mirror image" in n for n in computed.notes)
     assert image.parent == (eq[1].id, 1) and image.counters["corrector_calls"] == 0
     for kind in ("UZ", "HOM"):
         (a,), (b,) = image.special_of(kind), computed.special_of(kind)

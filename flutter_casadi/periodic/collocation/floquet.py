@@ -131,6 +131,18 @@ def _normalised_product_eigenvalues(groups: np.ndarray) -> np.ndarray:
         return np.linalg.eigvals(product) * np.exp(log_scale)
 
 
+def liouville_product(mesh, profile: np.ndarray, period: float, divergence, p: np.ndarray) -> float:
+    """``exp(T int_0^1 tr f_y(y(tau)) dtau)``, the product of all Floquet multipliers (Liouville's
+    formula), by the mesh's Gauss rule on the collocation polynomial ``profile``; ``divergence`` is
+    ``(y, p) -> tr f_y`` evaluated column by column."""
+    scheme = mesh.scheme
+    tau = (mesh.points[:-1, None] + mesh.widths[:, None] * scheme.gauss[None, :]).ravel()
+    weights = (mesh.widths[:, None] * scheme.weights[None, :]).ravel()
+    values = np.asarray(divergence(mesh.evaluate(profile, tau).T, p)).ravel()
+    with np.errstate(over="ignore"):
+        return float(np.exp(period * np.dot(weights, values)))
+
+
 def trivial_index(multipliers: np.ndarray) -> int:
     """Index of the trivial multiplier (the one nearest 1)."""
     return int(np.argmin(np.abs(multipliers - 1.0)))
