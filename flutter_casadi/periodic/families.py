@@ -19,7 +19,7 @@ from contextlib import suppress
 import numpy as np
 
 from ..core import interrupt
-from ..core.branch import Branch, SpecialPoint, Stop, StopReason
+from ..core.branch import Branch, SpecialPoint, Stop, StopReason, join_opposite
 from ..core.continuation import Settings, continue_branch, trace_both_ways
 from ..core.problem import Event
 from ..core.scales import to_internal
@@ -28,7 +28,7 @@ from ..model.ode import Model
 from .collocation.mesh import Mesh
 from .problem import MESH_TOL, TAIL_TOL, PeriodicProblem
 from .switching import crossing_family, period_doubled, settled_orbit
-from .symmetry import MirrorError, mirror_family
+from .symmetry import MirrorError, breaks_symmetry, mirror_family
 
 HOM_RATIO = 10.0  # past this many times its first orbit's period, a family whose parameter converged ends
 HOM_LIMIT = 1000.0  # a family whose period exceeds this many times its first orbit's ends at HOM
@@ -263,6 +263,13 @@ def _switched(problem, parent, sp, lo, hi, marks, settings, progress=None) -> tu
             new, lo, hi, marks, settings, HOM_RATIO, sign * new.start_direction, progress, exact_tangent=True
         )
 
+    if new.model.is_odd(new.params) and breaks_symmetry(
+        new.mesh, sp.u, new.start_direction, len(new.state_names)
+    ):
+        forward = half(1.0)
+        with suppress(MirrorError):  # the half along -d is the image of the half along d
+            return join_opposite(mirror_family(forward, new), forward), new
+        return join_opposite(half(-1.0), forward), new
     return trace_both_ways(half), new
 
 

@@ -3,9 +3,12 @@
 Where ``f(-y, p) = -f(y, p)``, ``y(t) -> -y(t)`` maps every periodic orbit onto one with the same
 period and parameters, and its Floquet multipliers onto the same multipliers (the monodromy matrix is
 conjugated by ``-I``): the family through the mirror image of a Hopf point is the mirror image of the
-family through the point itself, point by point and special point by special point. It is taken so
-instead of being computed again, each orbit checked on the collocation residual: the image's
-residual must be minus the original's (to rounding), else :class:`MirrorError`.
+family through the point itself, point by point and special point by special point. So is the half
+of a family crossing a symmetric orbit at a symmetry-breaking branch point of cycles: with
+``S y(t) = -y(t + T/2)``, the orbit there is ``S``-invariant and the crossing direction ``d`` has
+``S d = -d`` (:func:`breaks_symmetry`), so the half along ``-d`` is the mirror image of the half along
+``d``. Each is taken so instead of being computed again, each orbit checked on the collocation
+residual: the image's residual must be minus the original's (to rounding), else :class:`MirrorError`.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from .collocation.mesh import Mesh
 from .problem import PeriodicProblem
 
 RESIDUAL_TOL = 1e-9  # relative to 1 + max |u|: |G(-u) + G(u)| on the collocation rows
+SYMMETRIC_TOL = 1e-6  # relative: |S x - x| of a symmetric orbit, |S d + d| of a symmetry-breaking direction
 
 
 class MirrorError(ConvergenceError):
@@ -31,6 +35,24 @@ def mirrored(u: np.ndarray) -> np.ndarray:
     image = np.array(u, float)
     image[:-2] *= -1.0
     return image
+
+
+def breaks_symmetry(mesh: Mesh, x: np.ndarray, direction: np.ndarray, n_states: int) -> bool:
+    """Whether the orbit ``x`` (``[profile, T, lambda]`` on ``mesh``) is its own half-period-shifted
+    mirror image, ``S x = x`` with ``S y(tau) = -y(tau + 1/2)``, and ``direction`` is reversed by
+    ``S`` (``S d = -d``, so its period and parameter components vanish), both to
+    :data:`SYMMETRIC_TOL` of their size."""
+
+    def shifted(v: np.ndarray) -> np.ndarray:
+        profile = np.asarray(v[:-2], float).reshape(-1, n_states)
+        return -mesh.evaluate(profile, mesh.nodes + 0.5).ravel()
+
+    size_x, size_d = np.max(np.abs(x[:-2])), np.max(np.abs(direction))
+    if size_x == 0 or size_d == 0:
+        return False
+    symmetric = np.max(np.abs(shifted(x) - x[:-2])) <= SYMMETRIC_TOL * size_x
+    reversed_ = np.max(np.abs(shifted(direction) + direction[:-2])) <= SYMMETRIC_TOL * size_d
+    return bool(symmetric and reversed_ and np.max(np.abs(direction[-2:])) <= SYMMETRIC_TOL * size_d)
 
 
 def mirror_family(branch: Branch, problem: PeriodicProblem) -> Branch:

@@ -9,8 +9,9 @@ from flutter_casadi import Model
 from flutter_casadi.core.continuation import Settings
 from flutter_casadi.equilibria.diagram import equilibrium_branches
 from flutter_casadi.periodic import PeriodicProblem, periodic_branches
+from flutter_casadi.periodic.collocation.mesh import Mesh
 from flutter_casadi.periodic.families import continue_orbits
-from flutter_casadi.periodic.symmetry import MirrorError, mirror_family
+from flutter_casadi.periodic.symmetry import MirrorError, breaks_symmetry, mirror_family
 
 
 def two_wells() -> Model:
@@ -58,3 +59,22 @@ def test_a_mirror_image_that_is_no_orbit_is_refused():
     problem.params["c"] = 0.1  # the same orbits, now of a model that is not odd
     with pytest.raises(MirrorError, match="is not an orbit"):
         mirror_family(family, problem)
+
+
+def test_a_symmetry_breaking_direction_is_told_from_a_symmetric_one():
+    """``S y(tau) = -y(tau + 1/2)``: the circle is S-invariant; S reverses the even harmonics of a
+    direction (the crossing family of a symmetry-breaking pitchfork) and keeps the odd ones."""
+    mesh = Mesh.uniform(40, 4)
+    tau = mesh.nodes
+
+    def vector(profile, tail=(0.0, 0.0)):
+        return np.concatenate([np.ravel(profile), tail])
+
+    circle = vector(np.column_stack([np.cos(2 * np.pi * tau), np.sin(2 * np.pi * tau)]), (6.0, 0.3))
+    even = vector(np.column_stack([np.ones_like(tau), np.cos(4 * np.pi * tau)]))
+    odd = vector(np.column_stack([np.cos(2 * np.pi * tau), np.zeros_like(tau)]))
+    assert breaks_symmetry(mesh, circle, even, 2)
+    assert not breaks_symmetry(mesh, circle, odd, 2)
+    assert not breaks_symmetry(mesh, circle, even + vector(np.zeros((tau.size, 2)), (0.1, 0.0)), 2)  # T moves
+    lopsided = circle + 0.2 * even  # an orbit with an even harmonic is not its own image
+    assert not breaks_symmetry(mesh, lopsided, even, 2)
