@@ -35,8 +35,8 @@ from ..core.sparse import unit
 from ..errors import ConvergenceError, InputError
 from ..model.ode import Model
 from .collocation.floquet import floquet_multipliers
-from .collocation.mesh import Mesh, adapt_mesh, mesh_error
-from .defining_systems import CycleBifurcationSystem, folded_angle, resonance_angles
+from .collocation.mesh import MESH_TOL, Mesh, adapt_mesh, defect_errors, intervals_for, mesh_error
+from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle, resonance_angles
 from .homoclinic import FixedPeriodProblem, homoclinic_curve
 
 CURVE_KINDS = ("LPC", "PD", "NS")
@@ -60,6 +60,7 @@ class CycleBifurcationCurve(ContinuationProblem):
         x: np.ndarray,
         adapt_every: int = 0,
         shrink: float = 0.02,
+        mesh_tol: float | None = MESH_TOL,
     ):
         if kind not in CURVE_KINDS:
             raise InputError(f"no two-parameter curve of {kind!r} cycles (known: {', '.join(CURVE_KINDS)})")
@@ -72,13 +73,12 @@ class CycleBifurcationCurve(ContinuationProblem):
         for name, scale in zip(free, scales, strict=True):
             check_scale(name, scale, self.params[name])
         self.parameters, self.state_names = list(free), list(model.states)
-        self.defining = CycleBifurcationSystem(model, kind, free, scales, mesh.ntst, mesh.ncol)
-        self.system = self.defining.collocation
-        lay = self.layout = self.system.layout
-        self.parameter_index = lay.parameter
-        self.mesh, self.adapt_every, self.shrink, self.steps = mesh, adapt_every, shrink, 0
+        self.start_mesh_ncol = mesh.ncol
+        self.mesh_tol = mesh_tol
+        self._use(mesh)
+        lay = self.layout
+        self.adapt_every, self.shrink, self.steps = adapt_every, shrink, 0
         self.start_mesh = mesh
-        self._finish()
         x = np.array(x, float)
         self.reference = lay.profile_of(x).copy()
         q = np.array([to_internal(self.params[p], s) for p, s in zip(free, scales, strict=True)])
@@ -93,6 +93,22 @@ class CycleBifurcationCurve(ContinuationProblem):
         """Sizes only: the defining system evaluates ``H`` and ``H_u`` (:attr:`evaluators`)."""
         self.n_unknowns, self.n_equations = self.defining.n_unknowns, self.defining.n_equations
         assert self.n_unknowns == self.n_equations + 1
+
+    def _use(self, mesh: Mesh) -> None:
+        """``mesh`` as the current mesh, with the defining system of its NTST (and so its layout)."""
+        self.mesh = mesh
+        defining = self._defining_for(mesh.ntst)
+        if getattr(self, "defining", None) is defining:
+            return
+        self.defining, self.system = defining, defining.collocation
+        self.layout, self.parameter_index = self.system.layout, self.system.layout.parameter
+        self._finish()
+        self.__dict__.pop("evaluators", None)
+
+    def _defining_for(self, ntst: int) -> CycleBifurcationSystem:
+        return defining_system(
+            self.model, self.kind, tuple(self.parameters), tuple(self.scales), ntst, self.start_mesh_ncol
+        )
 
     residual = property(lambda self: self.defining.residual)  # symbolic (IPOPT), built on first use
     jacobian = property(lambda self: self.defining.jacobian)
@@ -170,12 +186,14 @@ class CycleBifurcationCurve(ContinuationProblem):
 
     def restart(self) -> None:
         """Back to the start's mesh and references (before each half of the curve)."""
-        self.mesh, self.steps = self.start_mesh, 0
+        self._use(self.start_mesh)
+        self.steps = 0
         self.reference = self.layout.profile_of(self.u0).copy()
         self.aux_reference = self.aux_reference_start
 
     def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """New references (phase, eigenfunction); the mesh adapted every ``adapt_every`` steps."""
+        """New references (phase, eigenfunction); the mesh adapted every ``adapt_every`` steps (at once
+        when the orbit misses ``mesh_tol``, tried, jumped the curve back on the freeplay model)."""
         self.steps += 1
         if self.adapt_every and self.steps % self.adapt_every == 0:
             u, tangent = self._adapt(u, tangent)
@@ -187,31 +205,55 @@ class CycleBifurcationCurve(ContinuationProblem):
         self.aux_reference = self.defining.references(u[self.defining.aux])
 
     def _adapt(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``u`` and ``tangent`` on the equidistributed mesh, ``u`` corrected there on the plane normal
-        to the tangent; the old mesh kept if that correction fails or moves the parameters or the
-        period by more than :data:`REMESH_SHIFT` (relative): a discretisation shifts the curve by
-        far less, so Newton has left for another solution."""
+        """``u`` and ``tangent`` on the mesh equidistributing the orbit's estimated error (with
+        ``mesh_tol``, on the NTST that meets it: :func:`~.collocation.mesh.intervals_for`), ``u``
+        corrected there on the plane normal to the tangent; the old mesh kept if that correction fails
+        or moves the parameters or the period by more than :data:`REMESH_SHIFT` (relative): a
+        discretisation shifts the curve by far less, so Newton has left for another solution."""
         kept = (self.mesh, self.reference, self.aux_reference)
         old = self.mesh
-        self.mesh, _ = adapt_mesh(old, self.layout.profile_of(u))
+        scalars = slice(self.layout.period, self.defining.aux.start)  # T, q1, q2
+        before = u[scalars]
+        self._use(self._adapted_mesh(u))
         new, t = self._onto_mesh(u, old), self._onto_mesh(tangent, old)
         self._references(new)
         try:
             corrected = self._correct(new, self.weights() * t, f"{self.kind} on the adapted mesh")
-            scalars = slice(self.layout.period, self.defining.aux.start)  # T, q1, q2
-            if np.any(np.abs(corrected[scalars] - u[scalars]) > REMESH_SHIFT * (1 + np.abs(u[scalars]))):
+            scalars = slice(self.layout.period, self.defining.aux.start)
+            if np.any(np.abs(corrected[scalars] - before) > REMESH_SHIFT * (1 + np.abs(before))):
                 raise ConvergenceError("the correction on the adapted mesh left the curve")
             return corrected, t
         except ConvergenceError:
-            self.mesh, self.reference, self.aux_reference = kept
+            self._use(kept[0])
+            self.reference, self.aux_reference = kept[1:]
             return u, tangent
 
+    def _errors(self, u: np.ndarray) -> np.ndarray:
+        """The estimated error each interval adds to ``u``'s orbit (its defects')."""
+        x, data = self._orbit(u)
+        return defect_errors(self.system.defects(x, data), self.layout.profile_of(u))
+
+    def _adapted_mesh(self, u: np.ndarray) -> Mesh:
+        """The mesh equidistributing the estimated error of ``u``'s orbit: with ``mesh_tol``, its
+        defects' (:func:`~.collocation.mesh.defect_errors`) on the NTST that meets the tolerance, else
+        the interpolation error's on the current NTST."""
+        profile = self.layout.profile_of(u)
+        if self.mesh_tol is None:
+            return adapt_mesh(self.mesh, profile)[0]
+        errors = self._errors(u)
+        ntst = intervals_for(self.mesh, errors, self.mesh_tol)
+        return adapt_mesh(self.mesh, profile, ntst, errors, self.mesh_tol)[0]
+
     def _onto_mesh(self, u: np.ndarray, old: Mesh) -> np.ndarray:
-        """``u`` (or a tangent) given on mesh ``old`` with its profiles interpolated onto the current one."""
-        n, out = self.layout.n_states, np.array(u, float)
-        for block in self.defining.profile_blocks():
-            out[block] = old.evaluate(out[block].reshape(-1, n), self.mesh.nodes).ravel()
-        return out
+        """``u`` (or a tangent) given on mesh ``old`` (of any NTST) on the current one: the orbit's
+        profile interpolated, ``T`` and ``q`` kept, the eigenfunction moved as
+        :meth:`~.defining_systems.CycleBifurcationSystem.aux_on_mesh` does (not periodic for PD, NS)."""
+        n, u = self.layout.n_states, np.asarray(u, float)
+        source = self._defining_for(old.ntst)
+        size = old.n_nodes * n
+        profile = old.evaluate(u[:size].reshape(-1, n), self.mesh.nodes).ravel()
+        aux = source.aux_on_mesh(u[source.aux], old, self.mesh)
+        return np.concatenate([profile, u[size : source.aux.start], aux])
 
     def on_current(self, point: Point) -> np.ndarray:
         if np.array_equal(point.info["mesh"], self.mesh.points):
@@ -378,14 +420,16 @@ def cycle_bifurcation_curve(
     if branch.parameters[0] != free[0]:
         raise InputError(f"the first free parameter must be the branch's own, {branch.parameters[0]}")
     start = branch.points[special_point.index]
-    mesh = Mesh(start.info["mesh"], start.info["ncol"])
+    mesh, orbit = Mesh(start.info["mesh"], start.info["ncol"]), special_point.u
+    if "orbit" in special_point.data:  # located again on a mesh adapted to it: the better start
+        mesh, orbit = special_point.data["orbit"]
     if special_point.type == "HOM":
         every = HOM_ADAPT_EVERY if adapt_every is None else adapt_every
-        fixed = FixedPeriodProblem(model, free, special_point.params, mesh, special_point.u, every)
+        fixed = FixedPeriodProblem(model, free, special_point.params, mesh, orbit, every)
         return homoclinic_curve(fixed, plane, settings, progress)
     adapt_every = adapt_every or 0
     problem = CycleBifurcationCurve(
-        model, special_point.type, free, special_point.params, scales, mesh, special_point.u, adapt_every
+        model, special_point.type, free, special_point.params, scales, mesh, orbit, adapt_every
     )
     indices = (problem.parameter_index, problem.parameter_index + 1)
     label = f"{special_point.type} curve" if progress else None

@@ -25,8 +25,8 @@ from ..core.problem import Event
 from ..core.scales import to_internal
 from ..errors import ConvergenceError
 from ..model.ode import Model
-from .collocation.mesh import Mesh
-from .problem import MESH_TOL, TAIL_TOL, PeriodicProblem
+from .collocation.mesh import MESH_TOL, Mesh
+from .problem import TAIL_TOL, PeriodicProblem
 from .switching import crossing_family, period_doubled, settled_orbit
 from .symmetry import MirrorError, breaks_symmetry, mirror_family
 

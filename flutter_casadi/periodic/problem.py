@@ -43,7 +43,7 @@ from ..core.sparse import determinant_sign, log_determinant, solve_sparse, unit
 from ..errors import ConvergenceError, InputError, SingularSolutionError
 from ..model.ode import Model
 from .collocation.floquet import floquet_multipliers, liouville_product, trivial_index
-from .collocation.mesh import Mesh, adapt_mesh, defect_errors, required_intervals
+from .collocation.mesh import NTST_MAX, Mesh, adapt_mesh, defect_errors, intervals_for, on_ladder
 from .collocation.system import CollocationSystem, OrbitLayout
 from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle
 
@@ -56,10 +56,8 @@ SHRUNK = 0.01  # a located orbit this much smaller than both points' is the Hopf
 # there the tangent of a zero that is no crossing (the row normal to it, at a sharp fold) is this near
 # normal to the row
 CROSSING_BRACKET, CROSSING_COSINE = 0.05, 1e-3
-MESH_TOL = 1e-6  # default estimated interpolation error of orbits (relative to each state's range)
 HOM_TOL = 1e-7  # a parameter moving less than this (relative) while the period doubles: HOM
 TAIL_TOL = 100 * HOM_TOL  # past the HOM threshold, detections within this drift are on the tail
-NTST_MIN, NTST_MAX = 20, 2000  # the range of mesh sizes chosen for a tolerance
 VERTICAL = 1e-9  # a family whose parameter moved less than this (relative) while it grew is vertical
 
 
@@ -279,21 +277,17 @@ class PeriodicProblem(ContinuationProblem):
         mesh's :meth:`interval_errors`), changed only where the
         current mesh misses the tolerance or has over twice the intervals needed; within
         ``[NTST_MIN, NTST_MAX]``. Without ``mesh_tol``, the current NTST."""
-        ntst = self.mesh.ntst
         if self.mesh_tol is None:
-            return ntst
+            return self.mesh.ntst
         errors = self.interval_errors(u) if errors is None else errors
-        need = required_intervals(self.mesh, errors, self.mesh_tol)
-        if np.max(errors) > self.mesh_tol or need < ntst / 2:
-            ntst = need
-        return _on_ladder(int(np.clip(ntst, NTST_MIN, NTST_MAX)))
+        return intervals_for(self.mesh, errors, self.mesh_tol)
 
     def refine(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """Twice the intervals for orbit ``u`` (the engine's response to a corrector failing at small
         steps), unless the mesh is fixed (no ``mesh_tol``) or at ``NTST_MAX``."""
         if self.mesh_tol is None or 2 * self.mesh.ntst > NTST_MAX:
             return None
-        return self.remesh(u, tangent, _on_ladder(2 * self.mesh.ntst))
+        return self.remesh(u, tangent, on_ladder(2 * self.mesh.ntst))
 
     def _onto_mesh(self, u: np.ndarray, old: Mesh) -> np.ndarray:
         """``u`` (or a tangent) given on mesh ``old`` (of any NTST), interpolated onto the current mesh."""
@@ -502,7 +496,8 @@ class PeriodicProblem(ContinuationProblem):
     def special_point(self, event: Event, index: int) -> SpecialPoint:
         """The special point of ``event``; one located again on a finer mesh (``data["refined"]``,
         :meth:`_refined_location`) reports that location's values, with ``error`` the change the
-        refinement made to the parameter; ``u`` stays the orbit on the branch's mesh (to restart from)."""
+        refinement made to the parameter and ``data["orbit"]`` its ``(mesh, orbit)`` (where its
+        two-parameter curve starts); ``u`` stays the orbit on the branch's mesh (to restart from)."""
         data = dict(event.data)
         mesh, orbit, error = data.pop("refined", (self.mesh, event.u, None))
         with self.on_mesh(mesh):
@@ -510,7 +505,7 @@ class PeriodicProblem(ContinuationProblem):
             data = {**self.orbit_data(orbit), **data}
             state = self.layout.profile_of(orbit)[0].copy()
         if error is not None:
-            data["error"] = error
+            data["error"], data["orbit"] = error, (mesh, orbit)
         return SpecialPoint(event.type, index, params, state, data, event.u.copy())
 
     @contextmanager
@@ -531,7 +526,7 @@ class PeriodicProblem(ContinuationProblem):
             return None
         errors = self.interval_errors(x)
         return adapt_mesh(
-            self.mesh, self.layout.profile_of(x), _on_ladder(2 * self.mesh.ntst), errors, self.mesh_tol
+            self.mesh, self.layout.profile_of(x), on_ladder(2 * self.mesh.ntst), errors, self.mesh_tol
         )
 
     def _refined_location(self, name: str, z: np.ndarray) -> tuple[Mesh, np.ndarray, float] | None:
@@ -952,15 +947,6 @@ def _pair_products(mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         logs = np.where(big, np.log(np.abs(a)) + np.log(np.abs(b)), np.log(np.abs(f)))
         phases = np.where(big, a / np.abs(a) * (b / np.abs(b)), f / np.where(f == 0, 1.0, np.abs(f)))
     return phases, logs
-
-
-def _on_ladder(ntst: int) -> int:
-    """``ntst`` rounded up to the ladder of mesh sizes (a tenth apart: 20, 22, 25, 28, 31, 35, ...), so
-    that the systems built per size (defining systems, IPOPT correctors) are met again."""
-    rung = NTST_MIN
-    while rung < ntst:
-        rung = int(np.ceil(rung * 1.1))
-    return rung
 
 
 def _on_scale(model: Model, param: str, scale: str) -> Model:

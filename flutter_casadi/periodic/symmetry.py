@@ -103,5 +103,7 @@ def _mirrored_special(sp: SpecialPoint, names: list[str]) -> SpecialPoint:
     if "max" in data and "min" in data:
         data["max"] = {s: -v for s, v in sp.data["min"].items()}
         data["min"] = {s: -v for s, v in sp.data["max"].items()}
+    if "orbit" in data:  # (mesh, orbit) of a refined location
+        data["orbit"] = (data["orbit"][0], mirrored(data["orbit"][1]))
     u = None if sp.u is None else mirrored(sp.u)
     return SpecialPoint(sp.type, sp.index, dict(sp.params), -np.asarray(sp.state, float), data, u)

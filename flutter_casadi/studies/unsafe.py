@@ -37,6 +37,7 @@ from ..core.branch import Branch
 from ..errors import FlutterError, one_line
 
 Intervals = list[tuple[float, float]]
+ENDS_TOL = 1e-3  # of a run's extent: its points beyond a located end are the branch's coarser mesh
 BOUNDING = ("LPC", "PD", "NS", "BPC", "HOM", "HB", "LP", "BP")  # special points where stability changes
 TOUCH = 1e-9  # relative: intervals closer than this are one
 
@@ -182,10 +183,15 @@ def difference(a: Intervals, b: Intervals) -> Intervals:
 
 def stable_runs(branch: Branch, param: str, amplitude: str | None = None) -> list[Run]:
     """The runs of stable points of ``branch`` in ``param``, each reaching the special points that
-    bound it (a located fold or Hopf point is a point of the branch, its stability undecided); with
+    bound it (a located fold or Hopf point is a point of the branch, its stability undecided), and
+    ending at such a point's located value where the run's points pass it by less than
+    :data:`ENDS_TOL` of the run (the branch's own mesh puts a fold a little farther out); with
     ``amplitude`` (a state name) on a family of cycles, ``max |state|`` over each cycle."""
-    bounding = {sp.index for sp in branch.special if sp.type in BOUNDING}
+    located = {sp.index: float(sp.params[param]) for sp in branch.special if sp.type in BOUNDING}
+    bounding = set(located)
     x = np.array([p.values[param] for p in branch.points])
+    for k, value in located.items():  # located again on a refined mesh: its value, not the point's
+        x[k] = value
     stable = np.array([p.stable is True and k not in bounding for k, p in enumerate(branch.points)])
     size = np.zeros(len(x))
     if amplitude is not None and branch.kind == "periodic":
@@ -204,7 +210,13 @@ def stable_runs(branch: Branch, param: str, amplitude: str | None = None) -> lis
         lo = k - 1 if k - 1 in bounding else k
         hi = j + 1 if j + 1 in bounding else j
         xs, sizes = x[lo : hi + 1], size[lo : hi + 1]
-        runs.append(Run(float(xs.min()), float(xs.max()), float(sizes.max()), xs, sizes))
+        first, last = float(xs.min()), float(xs.max())
+        for end in (x[i] for i in {lo, hi} & bounding):  # a run turning at a fold ends there
+            if 0 < last - end < ENDS_TOL * (last - first):
+                last = end
+            if 0 < end - first < ENDS_TOL * (last - first):
+                first = end
+        runs.append(Run(first, last, float(sizes.max()), xs, sizes))
         k = j + 1
     return runs
 

@@ -72,19 +72,15 @@ def test_bautin_region_is_the_closed_form(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="F1' continued in K_psi from the fold at 0.18 reverses within K_psi 0.1767-0.1823 and closes "
-    "(results/README.md, figure 14): it has a UZ point at 0.18 only (on the diagram's fold to 1e-7)",
-    strict=False,
-)
 def test_basic_freeplay_outer_boundary_is_F1(tmp_path):
     """At five K_psi the outer boundary of the unsafe region (the bowtie's outermost fold, from each
     one-parameter diagram) is the point of the two-parameter curve F1' at that K_psi, to 1e-6; from
     the fold's cycle a simulation just inside the boundary settles on the LCO, just outside decays."""
     result = run_problem(DATA / "fig14_unsafe_reduced.toml", tmp_path / "out")
-    region, (curve,) = result.results["unsafe"], result.results["F1"]
-    on_curve = marked(curve, "K_theta", "K_psi")
-    cycles = {round(sp.params["K_psi"], 12): sp.state for sp in curve.special if sp.type == "UZ"}
+    region, curves = result.results["unsafe"], [*result.results["F1"], *result.results["F1-upper"]]
+    on_curve = {k: v for c in curves for k, v in marked(c, "K_theta", "K_psi").items()}
+    cycles = {round(sp.params["K_psi"], 12): sp.state for c in curves for sp in c.special if sp.type == "UZ"}
+    assert sorted(on_curve) == pytest.approx([s.value for s in region.slices])
     model = load_model("basic-freeplay")
     for s in region.slices:
         # the fold's defining system and the branch's points beside it agree to discretisation (1e-7)

@@ -38,6 +38,8 @@ from ...errors import InputError
 from .scheme import CollocationScheme, interval_node_indices, scheme_of
 
 DENSITY_FLOOR = 0.02  # rho never below this fraction of its mean
+NTST_MIN, NTST_MAX = 20, 2000  # the range of mesh sizes chosen for a tolerance
+MESH_TOL = 1e-6  # default estimated interpolation error of orbits (relative to each state's range)
 
 
 @dataclass(frozen=True, eq=False)
@@ -209,6 +211,26 @@ def required_intervals(mesh: Mesh, errors: np.ndarray, tol: float) -> int:
     """The number of intervals of a mesh meeting ``tol``, from the per-interval ``errors`` of ``mesh``
     (:func:`interval_errors` or :func:`defect_errors`): the sum of their :func:`subintervals`."""
     return int(np.ceil(np.sum(subintervals(errors, mesh.ncol, tol))))
+
+
+def intervals_for(mesh: Mesh, errors: np.ndarray, tol: float) -> int:
+    """The NTST for an orbit with per-interval ``errors`` on ``mesh`` and tolerance ``tol``: the
+    :func:`required_intervals`, taken only where ``mesh`` misses ``tol`` or has over twice the
+    intervals needed (else ``mesh``'s own), within ``[NTST_MIN, NTST_MAX]``, on the :func:`on_ladder`."""
+    ntst = mesh.ntst
+    need = required_intervals(mesh, errors, tol)
+    if np.max(errors) > tol or need < ntst / 2:
+        ntst = need
+    return on_ladder(int(np.clip(ntst, NTST_MIN, NTST_MAX)))
+
+
+def on_ladder(ntst: int) -> int:
+    """``ntst`` rounded up to the ladder of mesh sizes (a tenth apart: 20, 22, 25, 28, 31, 35, ...), so
+    that the systems built per size (defining systems, IPOPT correctors) are met again."""
+    rung = NTST_MIN
+    while rung < ntst:
+        rung = int(np.ceil(rung * 1.1))
+    return rung
 
 
 def adapt_mesh(
