@@ -126,11 +126,12 @@ def test_fig19_hb0_curves_are_the_linear_boundary_over_the_deadband_slope(tmp_pa
 @pytest.mark.slow
 def test_fig14_unsafe_region_curves(tmp_path):
     """Figure 14 with short two-parameter curves and the unsafe region at K_psi = 0.2 alone (the
-    source's own diagram): each curve passes through the point it started from at K_psi = 0.2 (the
+    source's own diagram): each curve through K_psi = 0.2 passes the point it started from there (the
     linear Hopf value 0.3182342685, the folds F1' and F2', the homoclinic orbit); the region there
     runs from the bowtie's first stable fold beside the Hopf point to F1'."""
     values = "values = [0.17, 0.18, 0.19, 0.2, 0.21, 0.22]"
-    summary = run("fig14", tmp_path, ("max_steps = 200,", "max_steps = 15,"), (values, "values = [0.2]"))
+    short = [(f"max_steps = {n},", "max_steps = 15,") for n in (200, 600)]
+    summary = run("fig14", tmp_path, *short, (values, "values = [0.2]"))
     (unsafe,) = [a for a in summary["analyses"] if a["kind"] == "unsafe"]
     (s,) = unsafe["slices"]
     assert s["linear"] == pytest.approx(0.3182342685, abs=1e-7) and s["outer"] == pytest.approx(
@@ -146,7 +147,7 @@ def test_fig14_unsafe_region_curves(tmp_path):
         return float(np.interp(0.2, a["K_psi"][order], a["K_theta"][order]))
 
     assert [at_0_2(a) for a in by_kind["HB"]] == pytest.approx([0.3182342685], abs=1e-7)
-    folds = sorted(at_0_2(a) for a in by_kind["LPC"])
+    folds = sorted(at_0_2(a) for a in by_kind["LPC"] if a["K_psi"].min() <= 0.2 <= a["K_psi"].max())
     assert folds == pytest.approx([0.4100, 0.6183], abs=2e-4)
     assert all(abs(at_0_2(a) - 0.3661) < 5e-4 for a in by_kind["HOM"])
 
