@@ -9,10 +9,10 @@ against the previous point's eigenfunction (data).
 
 The phase reference and the eigenfunction references move to the last accepted point in
 :meth:`CycleBifurcationCurve.accept`; every ``adapt_every`` steps the mesh is equidistributed for
-``y`` and the profiles of ``u`` and of the tangent are interpolated onto it (``adapt_every = 0``:
-the start's mesh throughout). Where the cycles shrink onto the equilibrium (amplitude below
-``shrink`` times the start's) the curve ends; on an LPC curve that is a generalised-Hopf point, GH,
-extrapolated to zero amplitude. On NS curves the strong resonances are the zeros of the tests of
+``y`` on the NTST its estimated error needs for ``mesh_tol`` and the profiles of ``u`` and of the
+tangent are moved onto it (``adapt_every = 0``: the start's mesh throughout). Where the cycles
+shrink onto the equilibrium (amplitude below ``shrink`` times the start's) the curve ends; on an LPC
+curve that is a generalised-Hopf point, GH, extrapolated to zero amplitude. On NS curves the strong resonances are the zeros of the tests of
 :func:`~flutter_casadi.periodic.defining_systems.resonance_angles`, labelled R1 .. R4 (1:1 .. 1:4,
 ``k = cos theta`` through 1, -1, -1/2, 0), located by the engine's secant search; their absence
 is stated in ``branch.notes`` with the range of ``k`` covered.
@@ -407,8 +407,10 @@ def cycle_bifurcation_curve(
     Points carry ``q1``, ``q2``, ``period``, ``max_NAME``/``min_NAME`` per state (and ``angle``,
     ``theta``, on NS curves), the Floquet multipliers as their spectrum and
     ``info["critical_multiplier_error"]``. A HOM point's curve is its long-period orbit followed at
-    fixed period (:func:`~flutter_casadi.periodic.homoclinic.homoclinic_curve`). ``adapt_every``:
-    steps between mesh adaptations (0: the point's mesh throughout; by default 0, and 3 for HOM);
+    fixed period (:func:`~flutter_casadi.periodic.homoclinic.homoclinic_curve`). The curve starts on
+    the mesh of the point's refined location (``data["orbit"]``) where it has one, else on the
+    branch point's. ``adapt_every``: steps between mesh adaptations, each choosing the NTST for the
+    estimated error ``MESH_TOL`` (0: the start's mesh throughout; by default 0, and 3 for HOM);
     the plane's marks are labelled UZ (each a point of the curve, corrected onto it).
     """
     free, scales = plane.free, plane.scales
