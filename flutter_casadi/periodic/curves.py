@@ -12,7 +12,8 @@ The phase reference and the eigenfunction references move to the last accepted p
 ``y`` on the NTST its estimated error needs for ``mesh_tol`` and the profiles of ``u`` and of the
 tangent are moved onto it (``adapt_every = 0``: the start's mesh throughout). Where the cycles
 shrink onto the equilibrium (amplitude below ``shrink`` times the start's) the curve ends; on an LPC
-curve that is a generalised-Hopf point, GH, extrapolated to zero amplitude. On NS curves the strong resonances are the zeros of the tests of
+curve that is a generalised-Hopf point, GH, extrapolated to zero amplitude. On NS curves the strong
+resonances are the zeros of the tests of
 :func:`~flutter_casadi.periodic.defining_systems.resonance_angles`, labelled R1 .. R4 (1:1 .. 1:4,
 ``k = cos theta`` through 1, -1, -1/2, 0), located by the engine's secant search; their absence
 is stated in ``branch.notes`` with the range of ``k`` covered.
