@@ -84,6 +84,7 @@ class Command:
     label: str
     argv: list[str]  # after ``flutter-track``; {ab}, {demos} (tests/demos/models) and {out} filled in
     demo: str | None = None  # the problem of tests/demos/reference.toml whose points it computes
+    vm: bool = True  # also timed on CasADi's VM (off where that run alone takes many minutes)
 
 
 COMMANDS = [
@@ -113,7 +114,9 @@ COMMANDS = [
         ],
     ),  # fmt: skip
     Command("figure 9 problem file (run problems/fig09.toml)", ["run", "problems/fig09.toml"]),
-    Command("figure 12 problem file (run problems/fig12.toml)", ["run", "problems/fig12.toml"]),
+    # on CasADi's VM (no compiler: kernels and Floquet multipliers interpreted) this run was stopped
+    # after 12 minutes of CPU, against about half a minute in generated C; it is not repeated
+    Command("figure 12 problem file (run problems/fig12.toml)", ["run", "problems/fig12.toml"], vm=False),
     Command(
         "AUTO demo ab at B = 17 (tests/demos), defaults",
         [
@@ -302,6 +305,8 @@ def run(baseline: str | None = "main", repeats: int = 1, vm: bool = True) -> lis
     rows = []
     for command in COMMANDS:
         for label, where, env in variants:
+            if env and not command.vm:
+                continue
             best = None
             for r in range(repeats):
                 progress(f"processes: {command.label} / {label}, run {r + 1} of {repeats}")

@@ -263,6 +263,13 @@ COMMON = {
 }
 STATE = Key(_numbers, "equilibrium to linearise about (default: the origin)")
 SETTINGS = Key(_table, "continuation Settings fields (ds, ds_max, max_steps, ...)", default={})
+
+
+def _source(what: str) -> Key:
+    """The required key naming the earlier analysis an analysis builds on."""
+    return Key(_string, f"id of {what}", required=True)
+
+
 HYBRID_START = (
     "{state, t_end}: the event-driven simulation whose periodic orbit after t_end gives the signature "
     "and the start of a family (or a list of them)"
@@ -374,9 +381,7 @@ KINDS: dict[str, dict[str, Key]] = {
         "values": Key(_numbers, "its values, one simulation each, each motion classified", required=True),
     },
     "curve": {
-        "source": Key(
-            _string, "id of the continuation analysis whose special points are continued", required=True
-        ),
+        "source": _source("the continuation analysis whose special points are continued"),
         "points": Key(
             _curve_points,
             "types of special point to continue: HB, LP, BP, LPC, PD, NS, HOM",
@@ -407,10 +412,8 @@ KINDS: dict[str, dict[str, Key]] = {
         "settings": SETTINGS,
     },
     "unsafe": {
-        "source": Key(
-            _string,
-            "id of the continuation analysis (periodic = true) whose diagram is computed at each value",
-            required=True,
+        "source": _source(
+            "the continuation analysis (periodic = true) whose diagram is computed at each value"
         ),
         "second": Key(_string, "the second parameter, fixed on each diagram", required=True),
         "values": Key(_numbers, "its values, one diagram each (or second_range with n)", default=[]),
