@@ -49,6 +49,7 @@ from benchmarks.timing import Row, progress
 
 REPOSITORY = Path(__file__).resolve().parent.parent
 REFERENCE = REPOSITORY / "tests" / "data" / "basic-freeplay-lco-kpsi0.3.csv"
+CONVERGENCE = REPOSITORY / "results" / "deadband-convergence" / "convergence.json"
 AB_MODEL = """\
 import casadi as ca
 from flutter_casadi import Model
@@ -164,6 +165,17 @@ def reference_values() -> dict[str, float]:
     return {"period": float(uz["period_s"]), "lpc": float(lpc["K_theta"])}
 
 
+def converged_values() -> dict[str, float]:
+    """The same two values of the smooth model at e/d = 1e-4 on meshes adapted to 1e-8: the true
+    deadband's plus the smooth-minus-true difference of the convergence study (results/
+    deadband-convergence/convergence.json, from independent event-located simulations and hybrid
+    orbits)."""
+    data = json.loads(CONVERGENCE.read_text())
+    i = data["ratios"].index(1e-4)
+    keys = {"period": "period", "lpc": "LPC"}
+    return {k: data["deadband"][key] + data["differences"][key][i] for k, key in keys.items()}
+
+
 def _specials(out: Path, stdout: str) -> list[dict]:
     """``[{type, param, period}]`` of the periodic branches' special points (summary.json or the table)."""
     summary = out / "summary.json"
@@ -227,9 +239,12 @@ def _accuracy(command: Command, specials: list[dict]) -> str:
     lpcs = [s["params"].get("K_theta", s["params"].get("_first")) for s in periodic if s["type"] == "LPC"]
     if not periods or not lpcs:
         return "no UZ or LPC found"
-    period_error = max(abs(p / ref["period"] - 1) for p in periods)
-    lpc_error = max(abs(v / ref["lpc"] - 1) for v in lpcs)
-    return f"period at 0.15 to {period_error:.1e}, LPC to {lpc_error:.1e} (vs tests/data's 1200 x 4 branch)"
+    errors = []
+    for values, source in ((ref, "tests/data's 1200 x 4 branch"), (converged_values(), "the 1e-8 meshes")):
+        period_error = max(abs(p / values["period"] - 1) for p in periods)
+        lpc_error = max(abs(v / values["lpc"] - 1) for v in lpcs)
+        errors.append(f"period at 0.15 to {period_error:.1e}, LPC to {lpc_error:.1e} (vs {source})")
+    return "; ".join(errors)
 
 
 def run_command(tree: Path, command: Command, env: dict[str, str] | None = None) -> dict:
