@@ -25,13 +25,16 @@ def test_a_signal_in_a_deferred_block_is_recorded_and_raised_after_it(signum):
 
 def test_ctrl_c_outside_handling_is_deferred_too():
     """A script's Ctrl-C (Python's own handler) is deferred the same way; the handler is restored."""
-    before = signal.getsignal(signal.SIGINT)
-    with interrupt.handling():  # starts from no signal recorded
-        pass
-    with interrupt.deferred():
-        os.kill(os.getpid(), signal.SIGINT)
-    assert signal.getsignal(signal.SIGINT) is before
-    with pytest.raises(KeyboardInterrupt):
-        interrupt.check()
-    with interrupt.handling():  # leave no signal recorded for other tests
-        pass
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)  # (ignored in a background job)
+    try:
+        with interrupt.handling():  # starts from no signal recorded
+            pass
+        with interrupt.deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        with pytest.raises(KeyboardInterrupt):
+            interrupt.check()
+        with interrupt.handling():  # leave no signal recorded for other tests
+            pass
+    finally:
+        signal.signal(signal.SIGINT, inherited)
