@@ -52,8 +52,9 @@ _SPECIAL_SPECTRA = ("eigenvalues", "multipliers")
 
 
 def code_commit() -> str | None:
-    """The ``git rev-parse HEAD`` of the package's own checkout, ``+dirty`` when a tracked file differs
-    (``git status --porcelain``); None outside a git checkout that tracks the package, or without git.
+    """The ``git rev-parse HEAD`` of the package's own checkout, ``+dirty`` when a tracked file of the
+    package's code differs from it (``git status --porcelain`` below the package: results written into
+    the checkout do not count); None outside a git checkout that tracks the package, or without git.
 
     Never raises and prints nothing (git's output is captured, each call times out after 5 s).
     """
@@ -75,7 +76,7 @@ def code_commit() -> str | None:
     head = git("rev-parse", "HEAD")
     if not head or not git("ls-files", "--", "__init__.py"):  # no checkout, or not the package's
         return None
-    status = git("status", "--porcelain", "--untracked-files=no")
+    status = git("status", "--porcelain", "--untracked-files=no", "--", ".")
     return head if status == "" else f"{head}+dirty" if status else None
 
 
