@@ -12,15 +12,9 @@ from demos import compare
 
 HERE = Path(__file__).resolve().parent
 REFERENCE = tomllib.loads((HERE / "reference.toml").read_text())
-SLOW = {"tor", "lor", "rossler"}  # minutes each: the slow suite
 
 
-def _problems():
-    for name in REFERENCE:
-        yield pytest.param(name, marks=pytest.mark.slow) if name in SLOW else name
-
-
-@pytest.mark.parametrize("name", list(_problems()))
+@pytest.mark.parametrize("name", list(REFERENCE))  # all in the quick suite (lor the longest, about a minute)
 def test_demo_reproduces_its_published_values(name, cli, tmp_path, monkeypatch):
     problem = REFERENCE[name]
     monkeypatch.chdir(HERE)  # the runs name their model files relative to tests/demos
