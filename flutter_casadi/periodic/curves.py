@@ -74,12 +74,10 @@ class CycleBifurcationCurve(ContinuationProblem):
         for name, scale in zip(free, scales, strict=True):
             check_scale(name, scale, self.params[name])
         self.parameters, self.state_names = list(free), list(model.states)
-        self.start_mesh_ncol = mesh.ncol
-        self.mesh_tol = mesh_tol
+        self.start_mesh, self.mesh_tol = mesh, mesh_tol
         self._use(mesh)
         lay = self.layout
         self.adapt_every, self.shrink, self.steps = adapt_every, shrink, 0
-        self.start_mesh = mesh
         x = np.array(x, float)
         self.reference = lay.profile_of(x).copy()
         q = np.array([to_internal(self.params[p], s) for p, s in zip(free, scales, strict=True)])
@@ -108,7 +106,7 @@ class CycleBifurcationCurve(ContinuationProblem):
 
     def _defining_for(self, ntst: int) -> CycleBifurcationSystem:
         return defining_system(
-            self.model, self.kind, tuple(self.parameters), tuple(self.scales), ntst, self.start_mesh_ncol
+            self.model, self.kind, tuple(self.parameters), tuple(self.scales), ntst, self.start_mesh.ncol
         )
 
     residual = property(lambda self: self.defining.residual)  # symbolic (IPOPT), built on first use
@@ -193,8 +191,9 @@ class CycleBifurcationCurve(ContinuationProblem):
         self.aux_reference = self.aux_reference_start
 
     def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """New references (phase, eigenfunction); the mesh adapted every ``adapt_every`` steps (at once
-        when the orbit misses ``mesh_tol``, tried, jumped the curve back on the freeplay model)."""
+        """New references (phase, eigenfunction); the mesh adapted every ``adapt_every`` steps (adapting
+        at every step where the orbit misses ``mesh_tol`` was tried: on the freeplay model the curve
+        jumped back)."""
         self.steps += 1
         if self.adapt_every and self.steps % self.adapt_every == 0:
             u, tangent = self._adapt(u, tangent)
@@ -213,14 +212,13 @@ class CycleBifurcationCurve(ContinuationProblem):
         discretisation shifts the curve by far less, so Newton has left for another solution."""
         kept = (self.mesh, self.reference, self.aux_reference)
         old = self.mesh
-        scalars = slice(self.layout.period, self.defining.aux.start)  # T, q1, q2
-        before = u[scalars]
+        before = u[slice(self.layout.period, self.defining.aux.start)]  # T, q1, q2 on the old layout
         self._use(self._adapted_mesh(u))
         new, t = self._onto_mesh(u, old), self._onto_mesh(tangent, old)
         self._references(new)
         try:
             corrected = self._correct(new, self.weights() * t, f"{self.kind} on the adapted mesh")
-            scalars = slice(self.layout.period, self.defining.aux.start)
+            scalars = slice(self.layout.period, self.defining.aux.start)  # on the new mesh's layout
             if np.any(np.abs(corrected[scalars] - before) > REMESH_SHIFT * (1 + np.abs(before))):
                 raise ConvergenceError("the correction on the adapted mesh left the curve")
             return corrected, t
