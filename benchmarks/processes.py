@@ -21,7 +21,12 @@ ends (no reference). Numbers are read from ``summary.json``, or from the printed
 command wrote none. The IPOPT count is ``flutter_casadi.core.continuation.corrector_calls``, read
 at the end of the process (``n/a`` on code without it).
 
-Each command runs in the code of this checkout (the reference row), with ``FLUTTER_CASADI_CODEGEN=0``
+Where AUTO-07p is installed (:mod:`benchmarks.auto07p`), the fig. 9 command and the two demos are
+also computed by AUTO-07p on the same vector field, and AUTO's row is their group's reference: ``x
+ref`` is then this code's time over AUTO's in the same session (the targets: at most 0.5 for
+figure 9, 5 for ab and 32 for tor, from the times AUTO took when they were set).
+
+Each command runs in the code of this checkout (the reference row without AUTO), with ``FLUTTER_CASADI_CODEGEN=0``
 (CasADi's VM), and in a baseline revision exported by ``git archive`` (``--baseline REV``, default
 ``main``), all in the same session, so that the ratios compare like with like; the compiler cache
 is warmed first (no row pays a compilation). ``python -m benchmarks.processes [--baseline REV]``
@@ -45,6 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import auto07p
+from benchmarks.auto07p import AutoRun
 from benchmarks.timing import Row, progress
 
 REPOSITORY = Path(__file__).resolve().parent.parent
@@ -86,6 +93,59 @@ class Command:
     argv: list[str]  # after ``flutter-track``; {ab}, {demos} (tests/demos/models) and {out} filled in
     demo: str | None = None  # the problem of tests/demos/reference.toml whose points it computes
     vm: bool = True  # also timed on CasADi's VM (off where that run alone takes many minutes)
+    auto: AutoRun | None = None  # the same branches computed by AUTO-07p (benchmarks/auto07p.py)
+
+
+# AUTO-07p's jobs. The demos' are their own c-files and commands (auto-07p/auto-07p demos/ab/c.ab.2
+# and c.ab.3 at p2 = 17; demos/tor/c.tor and tor.auto's first three runs). Figure 9's: equilibria
+# from K_theta = 0.4 down to 0.04, the family from the first Hopf point met (HB2) at NTST 1200 x 4
+# with Floquet multipliers, a user point at 0.15, stopped where its period reaches 0.4312 (HB1's is
+# 0.43128, reached along the family's vertical end); tolerances 1e-9 (at AUTO's default 1e-7 the
+# period at 0.15 is 5.8e-7 off, in 7.7 s). From the nearly vertical Hopf point AUTO's family returns
+# once to it (labelled LPC, BPC there) and leaves again, about 200 points. tor: with this AUTO (0.9.2,
+# Debian) the third run, the family from the branch point of cycles, stops after 7 points on no
+# convergence (MX), where the demo's published run reaches its NMX of 90.
+_AB_EQUILIBRIA = dict(IPS=1, ILP=1, NTST=50, NCOL=4, IAD=3, ISP=1, ISW=1, NMX=400, NPR=400, RL0=0.0, RL1=0.25,
+                      JAC=0, EPSL=1e-7, EPSU=1e-7, EPSS=1e-5, DS=0.01, DSMIN=0.001, DSMAX=0.05)  # fmt: skip
+_TOR = dict(IPS=1, ILP=1, NTST=25, NCOL=4, IAD=3, ISP=2, ISW=1, NMX=125, NPR=500, JAC=1, EPSL=1e-7, EPSU=1e-7,
+            EPSS=1e-5, DS=0.001, DSMIN=0.0001, DSMAX=0.01, UZSTOP={1: [-0.9, -0.4]})  # fmt: skip
+_FIG9 = dict(IPS=1, ILP=1, NTST=1200, NCOL=4, IAD=3, ISP=1, ISW=1, NMX=300, NPR=1000, JAC=1, EPSL=1e-7,
+             EPSU=1e-7, EPSS=1e-5, DS=-0.001, DSMIN=1e-5, DSMAX=0.01, RL0=0.04, RL1=0.5)  # fmt: skip
+AUTO_RUNS = {
+    "ab": AutoRun(
+        "{demos}/ab.py:ab",
+        "p1",
+        (0.0, 0.0),
+        _AB_EQUILIBRIA,
+        (
+            "for hb in eq('HB'):\n"
+            "    everything = everything + run(hb, IPS=2, ICP=[1, 11], NMX=500, RL1=0.5, DSMAX=0.5,\n"
+            "                                  UZSTOP={11: 1000.0})\n"
+        ),
+        {"p2": 17.0},
+    ),  # fmt: skip
+    "tor": AutoRun(
+        "{demos}/tor.py:tor",
+        "rn",
+        (0.0, 0.0, 0.0),
+        _TOR,
+        (
+            "r2 = run(eq('HB1'), IPS=2, ICP=[1, 11])\n"
+            "everything = everything + r2 + run(r2('BP1'), ISW=-1, NMX=90)\n"
+        ),
+    ),  # fmt: skip
+    "fig9": AutoRun(
+        "basic-freeplay",
+        "K_theta",
+        (0.0019, 0.0004, 0.0, 0.0),
+        _FIG9,
+        (
+            "everything = everything + run(eq('HB')[0], IPS=2, ICP=[1, 11], ISP=2, NMX=1000, DS=0.0005,\n"
+            "    DSMAX=0.02, EPSL=1e-9, EPSU=1e-9, EPSS=1e-6, UZR={1: 0.15}, UZSTOP={11: 0.4312})\n"
+        ),
+        {"K_psi": 0.3, "K_theta": 0.4},
+    ),  # fmt: skip
+}
 
 
 COMMANDS = [
@@ -113,6 +173,7 @@ COMMANDS = [
             "--mark",
             "K_theta=0.15",
         ],
+        auto=AUTO_RUNS["fig9"],
     ),  # fmt: skip
     Command("figure 9 problem file (run problems/fig09.toml)", ["run", "problems/fig09.toml"]),
     # on CasADi's VM (no compiler: kernels and Floquet multipliers interpreted) this run was stopped
@@ -135,6 +196,7 @@ COMMANDS = [
             "--periodic",
         ],
         "ab_p2_17",
+        auto=AUTO_RUNS["ab"],
     ),  # fmt: skip
     Command(
         "AUTO demo tor (tests/demos), defaults",
@@ -151,6 +213,7 @@ COMMANDS = [
             "--periodic",
         ],
         "tor",
+        auto=AUTO_RUNS["tor"],
     ),  # fmt: skip
 ]
 
@@ -328,10 +391,33 @@ def run(baseline: str | None = "main", repeats: int = 1, vm: bool = True) -> lis
                 result = run_command(where, command, env)
                 if best is None or result["wall"] < best["wall"]:
                     best = result
-            rows.append(
-                Row(command.label, label, best["wall"], "run", _note(best, where is REPOSITORY and not env))
-            )
+            reference = where is REPOSITORY and not env and not (command.auto and auto07p.available())
+            rows.append(Row(command.label, label, best["wall"], "run", _note(best, reference)))
+        if command.auto and auto07p.available():
+            progress(f"processes: {command.label} / AUTO-07p")
+            rows.append(_auto_row(command))
     return rows
+
+
+def _auto_row(command: Command) -> Row:
+    """AUTO-07p's run of ``command``'s branches: the reference row of its group."""
+    result = auto07p.timed(command.auto, REPOSITORY / "tests" / "demos" / "models")
+    specials = result["specials"]
+    found = auto07p.summary(result)
+    result["accuracy"] = found if command.demo else f"{found}; {_accuracy(command, _closest(specials))}"
+    note = _note(result, True).replace("; IPOPT fallbacks n/a", "")
+    return Row(command.label, f"AUTO-07p {auto07p.version()}", result["wall"], "run", note)
+
+
+def _closest(specials: list[dict]) -> list[dict]:
+    """Of an AUTO run of figure 9, the user point at K_theta = 0.15 and the fold of cycles nearest the
+    reference's (AUTO also labels the start at the nearly vertical Hopf point, and the fold each time
+    the family passes it: see ``AUTO_RUNS``)."""
+    periodic = [s for s in specials if s["kind"] == "periodic"]
+    uz = [s for s in periodic if s["type"] == "UZ" and abs(s["params"]["K_theta"] - 0.15) < 1e-6]
+    lpc = [s for s in periodic if s["type"] == "LPC"]
+    nearest = min(lpc, key=lambda s: abs(s["params"]["K_theta"] - reference_values()["lpc"]), default=None)
+    return uz + ([nearest] if nearest else [])
 
 
 def main(argv: list[str] | None = None) -> int:
