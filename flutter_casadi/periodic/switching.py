@@ -34,12 +34,13 @@ def settled_orbit(
     The period is the time back from ``t_end`` to the latest earlier close return to the final
     state (distance below 2 % of the orbit's size over the last half of the run); raises
     :class:`ConvergenceError` if there is none (the run settled on an equilibrium, or not at all).
+    The run is CVODES's BDF (compiled; 0.9 s for figure 12's start, where scipy's Radau took 28 s): the
+    orbit is a first guess that collocation then corrects.
     """
     from ..simulation.integrate import simulate
 
-    run = simulate(
-        model, params, state, (0.0, t_end), np.linspace(0.0, t_end, samples), rtol=1e-8, atol=1e-11
-    )
+    times = np.linspace(0.0, t_end, samples)
+    run = simulate(model, params, state, (0.0, t_end), times, method="cvodes-bdf", rtol=1e-8, atol=1e-11)
     t, y = run.t[samples // 2 :], run.y[samples // 2 :]
     size = np.ptp(y, axis=0)
     if np.max(size) < 1e-12:
