@@ -365,6 +365,9 @@ def _correct(
         moved = _wnorm(result.x - u_pred, w)
         if moved > settings.max_correction * abs(ds):
             raise ConvergenceError(f"corrector jumped {moved / abs(ds):.3g} steps from the predictor")
+        why = problem.inadmissible(result.x)
+        if why is not None:
+            raise ConvergenceError(f"corrector left the branch: {why}")
         return result.x, result.iterations
     except ConvergenceError:
         last_resort = 0.5 * abs(ds) < settings.ds_min
@@ -373,7 +376,11 @@ def _correct(
     if counters is not None:
         counters["ipopt_fallbacks"] += 1
     corrector_calls["ipopt"] += 1
-    return _ipopt_corrector(problem, u_pred, w, wt, settings), settings.newton_max_iter
+    u = _ipopt_corrector(problem, u_pred, w, wt, settings)
+    why = problem.inadmissible(u)
+    if why is not None:
+        raise ConvergenceError(f"corrector left the branch: {why}")
+    return u, settings.newton_max_iter
 
 
 def arclength_system(problem: ContinuationProblem, row: np.ndarray, u_pred: np.ndarray):

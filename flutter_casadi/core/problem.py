@@ -226,3 +226,8 @@ class ContinuationProblem:
     def end_of_branch(self, u: np.ndarray) -> Stop | None:
         """Why the corrected point ``u`` ends the branch (it is not accepted), or None to go on."""
         return None
+
+    def inadmissible(self, u: np.ndarray) -> str | None:
+        """Why ``u``, a converged correction, is no point of the branch though it solves the equations
+        (an orbit of non-positive period), or None; the engine then rejects the step."""
+        return None

@@ -36,14 +36,21 @@ from ..core.sparse import unit
 from ..errors import ConvergenceError, InputError
 from ..model.ode import Model
 from .collocation.floquet import floquet_multipliers
-from .collocation.mesh import MESH_TOL, Mesh, adapt_mesh, defect_errors, intervals_for, mesh_error
+from .collocation.mesh import (
+    MESH_TOL,
+    REMESH_SHIFT,
+    Mesh,
+    adapt_mesh,
+    defect_errors,
+    intervals_for,
+    mesh_error,
+)
 from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle, resonance_angles
 from .homoclinic import FixedPeriodProblem, homoclinic_curve
 
 CURVE_KINDS = ("LPC", "PD", "NS")
 HOM_ADAPT_EVERY = 3  # a homoclinic curve's orbits grow long: its mesh adapted every few steps
 RESONANCES = {"R1": "1:1", "R2": "1:2", "R3": "1:3", "R4": "1:4"}
-REMESH_SHIFT = 1e-2  # the most the correction onto an adapted mesh may move T or q (relative)
 
 
 class CycleBifurcationCurve(ContinuationProblem):

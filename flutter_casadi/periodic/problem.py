@@ -43,7 +43,15 @@ from ..core.sparse import determinant_sign, log_determinant, solve_sparse, unit
 from ..errors import ConvergenceError, InputError, SingularSolutionError
 from ..model.ode import Model
 from .collocation.floquet import floquet_multipliers, liouville_product, trivial_index
-from .collocation.mesh import NTST_MAX, Mesh, adapt_mesh, defect_errors, intervals_for, on_ladder
+from .collocation.mesh import (
+    NTST_MAX,
+    REMESH_SHIFT,
+    Mesh,
+    adapt_mesh,
+    defect_errors,
+    intervals_for,
+    on_ladder,
+)
 from .collocation.system import CollocationSystem, OrbitLayout
 from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle
 
@@ -252,12 +260,17 @@ class PeriodicProblem(ContinuationProblem):
         """The interpolated orbit ``u`` corrected onto the new mesh's discretisation (on the plane
         normal to ``tangent``) and that discretisation's own tangent there, oriented along ``tangent``:
         near a sharp turn of the family (a freeplay corner) the interpolated tangent can differ from it
-        by tenths of a radian, a turn the engine's steps could not shrink. Where the correction fails,
-        the interpolated pair."""
+        by tenths of a radian, a turn the engine's steps could not shrink. Where the correction fails
+        or moves ``T`` or the parameter by more than :data:`REMESH_SHIFT` (relative: Newton left for
+        another solution, such as an equilibrium's constant orbit), the interpolated pair."""
         w = self.weights()
         t = tangent / np.sqrt(np.sum(w * tangent * tangent))
+        scalars = [self.layout.period, self.parameter_index]
         try:
-            u = self.correct(u, w * t, "orbit on the new mesh")
+            corrected = self.correct(u, w * t, "orbit on the new mesh")
+            if np.any(np.abs(corrected[scalars] - u[scalars]) > REMESH_SHIFT * (1 + np.abs(u[scalars]))):
+                return u, t
+            u = corrected
             exact = solve_sparse(
                 self.bordered_jacobian(u, w * t), unit(self.layout.size, -1), **self.lu_options
             )
@@ -334,6 +347,13 @@ class PeriodicProblem(ContinuationProblem):
             if np.max(np.abs(self.layout.profile_of(u)[:, self.state_names.index(name)])) > bound:
                 return Stop(StopReason.STATE_BOUND, f"the orbit left the bound |{name}| <= {bound:g}")
         return None
+
+    def inadmissible(self, u: np.ndarray) -> str | None:
+        """A non-positive period: the corrector reached the constant orbits of an equilibrium, which
+        solve the collocation equations for any ``T`` (seen near a homoclinic orbit, where a step
+        from a small orbit landed at ``T < 0`` hundreds of units of the parameter away)."""
+        T = u[self.layout.period]
+        return None if T > 0 else f"the period {T:.4g} is not positive"
 
     def _on_homoclinic_tail(self, u: np.ndarray) -> bool:
         """Whether orbit ``u``, on a family tested for HOM past half its HOM threshold, is on the

@@ -40,6 +40,7 @@ from .scheme import CollocationScheme, interval_node_indices, scheme_of
 DENSITY_FLOOR = 0.02  # rho never below this fraction of its mean
 NTST_MIN, NTST_MAX = 20, 2000  # the range of mesh sizes chosen for a tolerance
 MESH_TOL = 1e-6  # default estimated interpolation error of orbits (relative to each state's range)
+REMESH_SHIFT = 1e-2  # the most a correction onto an adapted mesh may move T or a parameter (relative)
 
 
 @dataclass(frozen=True, eq=False)
