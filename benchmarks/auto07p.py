@@ -12,7 +12,8 @@ is AUTO's period). A run is AUTO's command language on a script: the equilibria 
 families as :class:`AutoRun` says. The special points are read from the saved bifurcation file
 (``b.<name>``), 11 digits, in the form :mod:`benchmarks.processes` compares with its references.
 Each run is made once to compile the equations, then timed (wall, CPU of the process tree, peak
-memory of the largest process).
+memory of the largest process) on one OpenMP thread (the package builds the equations with OpenMP;
+this code runs on one core).
 """
 
 from __future__ import annotations
@@ -177,7 +178,8 @@ def prepare(run: AutoRun, directory: Path, demos: Path) -> None:
 def _auto(directory: Path) -> tuple[float, os.struct_rusage]:
     start = time.perf_counter()
     with (directory / "log").open("w") as log:
-        process = subprocess.Popen(["auto-07p", "job.auto"], cwd=directory, stdout=log, stderr=log)
+        env = {**os.environ, "OMP_NUM_THREADS": "1"}  # one thread, as this code runs
+        process = subprocess.Popen(["auto-07p", "job.auto"], cwd=directory, stdout=log, stderr=log, env=env)
         _, status, usage = os.wait4(process.pid, 0)
     wall = time.perf_counter() - start
     if os.waitstatus_to_exitcode(status) != 0 or not (directory / "b.out").exists():
