@@ -29,8 +29,8 @@ figure 9, 5 for ab and 32 for tor, from the times AUTO took when they were set).
 Each command runs in the code of this checkout (the reference row without AUTO), with
 ``FLUTTER_CASADI_CODEGEN=0`` (CasADi's VM), and in a baseline revision exported by ``git archive``
 (``--baseline REV``, default ``main``), all in the same session, so that the ratios compare like
-with like; the compiler cache is warmed first (no row pays a compilation). ``python -m benchmarks.processes [--baseline REV]``
-prints the table alone.
+with like; the compiler cache is warmed first (no row pays a compilation).
+``python -m benchmarks.processes [--baseline REV]`` prints the table alone.
 """
 
 from __future__ import annotations
