@@ -426,11 +426,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--baseline", default="main", help="revision to compare with ('none': no baseline)")
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--write", type=Path, help="also write the table, the command and the machine here")
     args = parser.parse_args(argv)
-    from benchmarks.__main__ import table
+    from benchmarks.__main__ import machine, table
 
+    info = machine()
     rows = run(None if args.baseline == "none" else args.baseline, args.repeats)
-    print("\n".join(table(rows)))
+    lines = table(rows)
+    print("\n".join(lines))
+    if args.write:
+        command = f"python -m benchmarks.processes --baseline {args.baseline} --write {args.write}"
+        about = "\n".join(f"- {k}: {v}" for k, v in info.items())
+        args.write.write_text(
+            f"# Whole processes against AUTO-07p\n\nWritten by `{command}` on {time.strftime('%Y-%m-%d')} "
+            f"(see `benchmarks/processes.py` and `benchmarks/auto07p.py`; results/benchmarks.md explains the "
+            f"columns).\n\nMachine:\n{about}\n\n" + "\n".join(lines) + "\n"
+        )
     return 0
 
 
