@@ -108,6 +108,16 @@ def test_a_problem_stop_hook_ends_the_branch_before_the_point():
     assert branch.special[-1].type == "EP" and branch.special[-1].index == branch.n_points - 1
 
 
+def test_an_inadmissible_correction_is_rejected_not_accepted():
+    """``inadmissible(u)`` rejects a converged correction (x < 0 here): the step is halved until the
+    branch ends on ``ds_min``, naming the hook's reason; no point past it is kept."""
+    problem = circle_problem()
+    problem.inadmissible = lambda u: "x is negative" if u[0] < 0 else None
+    branch = continue_branch(problem, np.array([1.0, 0.0, 0.0]), settings=Settings(ds=0.05, ds_max=0.1))
+    assert "corrector left the branch: x is negative" in branch.stop_reason
+    assert np.all(branch.column("x") >= 0) and branch.column("x").min() < 1e-3  # reached x = 0, not past
+
+
 @settings(max_examples=40, deadline=None)
 @given(n=st.integers(61, 160), seed=st.integers(0, 10_000))
 def test_determinant_sign_from_the_sparse_lu_equals_numpys(n, seed):

@@ -379,3 +379,23 @@ def test_a_simulated_family_labels_its_period_marks():
     branch, _ = simulated_family(vdp, "mu", 0.5, 1.5, {"mu": 1.0}, start, period_marks=[6.8])
     (uz,) = branch.special_of("UZ")
     assert uz.data["period"] == pytest.approx(6.8, abs=1e-10) and 1.0 < uz.params["mu"] < 1.5
+
+
+def test_a_correction_onto_a_new_mesh_that_moves_the_period_far_is_not_taken():
+    """``remesh`` corrects the orbit onto the new mesh, unless that moves ``T`` or the parameter by
+    more than ``REMESH_SHIFT`` (1 %): Newton has then left for another solution, and the interpolated
+    orbit is kept. A Stuart-Landau orbit with its period 0.2 % off is corrected; 5 % off, kept."""
+    w = 3.0
+    problem = PeriodicProblem.from_hopf(
+        stuart_landau(0.0, w), {"b": 0.0}, "b", [0, 0], [1, -1j], w, 0.05, ntst=20
+    )
+    branch = continue_branch(problem, problem.start, problem.start_direction, Settings(ds=0.05, max_steps=5))
+    u, tangent = problem.on_current(branch.points[-1]), np.zeros(problem.layout.size)
+    tangent[problem.parameter_index] = 1.0  # the correction is on the plane b = const
+    T = 2 * np.pi / w
+    for off, corrected in ((1.002, True), (1.05, False)):
+        bad = u.copy()
+        bad[problem.layout.period] = off * T
+        new, _ = problem.remesh(bad, tangent)
+        expected = T if corrected else off * T
+        assert rel(new[problem.layout.period], expected) < 1e-9, off
