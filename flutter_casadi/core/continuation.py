@@ -365,10 +365,7 @@ def _correct(
         moved = _wnorm(result.x - u_pred, w)
         if moved > settings.max_correction * abs(ds):
             raise ConvergenceError(f"corrector jumped {moved / abs(ds):.3g} steps from the predictor")
-        why = problem.inadmissible(result.x)
-        if why is not None:
-            raise ConvergenceError(f"corrector left the branch: {why}")
-        return result.x, result.iterations
+        return _admissible(problem, result.x), result.iterations
     except ConvergenceError:
         last_resort = 0.5 * abs(ds) < settings.ds_min
         if not (settings.corrector == "auto" and last_resort and problem.ipopt_fallback):
@@ -376,11 +373,15 @@ def _correct(
     if counters is not None:
         counters["ipopt_fallbacks"] += 1
     corrector_calls["ipopt"] += 1
-    u = _ipopt_corrector(problem, u_pred, w, wt, settings)
+    return _admissible(problem, _ipopt_corrector(problem, u_pred, w, wt, settings)), settings.newton_max_iter
+
+
+def _admissible(problem: ContinuationProblem, u: np.ndarray) -> np.ndarray:
+    """``u``, or :class:`ConvergenceError` with the problem's reason where it is inadmissible."""
     why = problem.inadmissible(u)
     if why is not None:
         raise ConvergenceError(f"corrector left the branch: {why}")
-    return u, settings.newton_max_iter
+    return u
 
 
 def arclength_system(problem: ContinuationProblem, row: np.ndarray, u_pred: np.ndarray):

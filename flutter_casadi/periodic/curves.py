@@ -38,12 +38,12 @@ from ..model.ode import Model
 from .collocation.floquet import floquet_multipliers
 from .collocation.mesh import (
     MESH_TOL,
-    REMESH_SHIFT,
     Mesh,
     adapt_mesh,
     defect_errors,
     intervals_for,
     mesh_error,
+    shifted,
 )
 from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle, resonance_angles
 from .homoclinic import FixedPeriodProblem, homoclinic_curve
@@ -215,8 +215,7 @@ class CycleBifurcationCurve(ContinuationProblem):
         """``u`` and ``tangent`` on the mesh equidistributing the orbit's estimated error (with
         ``mesh_tol``, on the NTST that meets it: :func:`~.collocation.mesh.intervals_for`), ``u``
         corrected there on the plane normal to the tangent; the old mesh kept if that correction fails
-        or moves the parameters or the period by more than :data:`REMESH_SHIFT` (relative): a
-        discretisation shifts the curve by far less, so Newton has left for another solution."""
+        or moves the parameters or the period too far (:func:`~.collocation.mesh.shifted`)."""
         kept = (self.mesh, self.reference, self.aux_reference)
         old = self.mesh
         before = u[slice(self.layout.period, self.defining.aux.start)]  # T, q1, q2 on the old layout
@@ -226,7 +225,7 @@ class CycleBifurcationCurve(ContinuationProblem):
         try:
             corrected = self._correct(new, self.weights() * t, f"{self.kind} on the adapted mesh")
             scalars = slice(self.layout.period, self.defining.aux.start)  # on the new mesh's layout
-            if np.any(np.abs(corrected[scalars] - before) > REMESH_SHIFT * (1 + np.abs(before))):
+            if shifted(before, corrected[scalars]):
                 raise ConvergenceError("the correction on the adapted mesh left the curve")
             return corrected, t
         except ConvergenceError:

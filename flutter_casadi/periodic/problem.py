@@ -45,12 +45,12 @@ from ..model.ode import Model
 from .collocation.floquet import floquet_multipliers, liouville_product, trivial_index
 from .collocation.mesh import (
     NTST_MAX,
-    REMESH_SHIFT,
     Mesh,
     adapt_mesh,
     defect_errors,
     intervals_for,
     on_ladder,
+    shifted,
 )
 from .collocation.system import CollocationSystem, OrbitLayout
 from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle
@@ -261,14 +261,14 @@ class PeriodicProblem(ContinuationProblem):
         normal to ``tangent``) and that discretisation's own tangent there, oriented along ``tangent``:
         near a sharp turn of the family (a freeplay corner) the interpolated tangent can differ from it
         by tenths of a radian, a turn the engine's steps could not shrink. Where the correction fails
-        or moves ``T`` or the parameter by more than :data:`REMESH_SHIFT` (relative: Newton left for
+        or moves ``T`` or the parameter too far (:func:`~.collocation.mesh.shifted`: Newton left for
         another solution, such as an equilibrium's constant orbit), the interpolated pair."""
         w = self.weights()
         t = tangent / np.sqrt(np.sum(w * tangent * tangent))
         scalars = [self.layout.period, self.parameter_index]
         try:
             corrected = self.correct(u, w * t, "orbit on the new mesh")
-            if np.any(np.abs(corrected[scalars] - u[scalars]) > REMESH_SHIFT * (1 + np.abs(u[scalars]))):
+            if shifted(u[scalars], corrected[scalars]):
                 return u, t
             u = corrected
             exact = solve_sparse(

@@ -43,6 +43,13 @@ MESH_TOL = 1e-6  # default estimated interpolation error of orbits (relative to 
 REMESH_SHIFT = 1e-2  # the most a correction onto an adapted mesh may move T or a parameter (relative)
 
 
+def shifted(before: np.ndarray, after: np.ndarray) -> bool:
+    """Whether a correction onto an adapted mesh moved the scalars ``before`` (T, parameters) to
+    ``after`` by more than :data:`REMESH_SHIFT` relative: a discretisation shifts them by far less,
+    so Newton has left for another solution."""
+    return bool(np.any(np.abs(after - before) > REMESH_SHIFT * (1 + np.abs(before))))
+
+
 @dataclass(frozen=True, eq=False)
 class Mesh:
     """Mesh points ``0 = tau_0 < ... < tau_N = 1`` and the collocation degree ``ncol``."""
