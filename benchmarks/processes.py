@@ -36,6 +36,7 @@ with like; the compiler cache is warmed first (no row pays a compilation).
 from __future__ import annotations
 
 import argparse
+import compileall
 import csv
 import json
 import os
@@ -379,6 +380,9 @@ def run(baseline: str | None = "main", repeats: int = 1, vm: bool = True) -> lis
         variants.append((f"baseline {baseline} ({commit}), generated C", tree, {}))
     for label, where, env in variants:  # warm the compiler cache of every tree: no row compiles
         progress(f"processes: warming the compiler cache ({label})")
+        # bytecode as an installed package has it (pip compiles it): with PYTHONDONTWRITEBYTECODE set,
+        # every process would otherwise compile the package's sources again, 0.2 s each
+        compileall.compile_dir(where / "flutter_casadi", quiet=1)
         run_command(where, COMMANDS[0], env)
     rows = []
     for command in COMMANDS:

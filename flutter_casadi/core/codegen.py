@@ -195,8 +195,29 @@ def compiled_library(source: str, name: str, level: str = "-O3") -> Path | None:
         return None
 
 
-C_DOUBLES = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")  # ctypes: a float64 array
-C_INTS = np.ctypeslib.ndpointer(dtype=np.intc, flags="C_CONTIGUOUS")  # ctypes: a C int array
+class _ArrayPointer:
+    """A ctypes argument type: a C-contiguous numpy array of :attr:`dtype`, passed as its data pointer
+    (the checks of numpy's ``ndpointer`` at half its cost, which counts on calls of microseconds)."""
+
+    dtype: np.dtype
+
+    @classmethod
+    def from_param(cls, a: np.ndarray) -> ctypes.c_void_p:
+        if type(a) is not np.ndarray or a.dtype != cls.dtype or not a.flags.c_contiguous:
+            raise TypeError(f"expected a C-contiguous {cls.dtype} array, got {type(a).__name__}")
+        return ctypes.c_void_p(_address(a))
+
+
+class C_DOUBLES(_ArrayPointer):  # noqa: N801  (a ctypes type, named as numpy's ndpointer types are)
+    """ctypes: a float64 array."""
+
+    dtype = np.dtype(np.float64)
+
+
+class C_INTS(_ArrayPointer):  # noqa: N801
+    """ctypes: a C int array."""
+
+    dtype = np.dtype(np.intc)
 
 
 def loaded_library(
@@ -240,12 +261,11 @@ class MappedKernel:
         self._sizes_in = [function.nnz_in(i) for i in range(function.n_in())]
         self._shapes_out = [function.size_out(i) for i in range(function.n_out())]
         self._fallback: dict[int, Evaluator] = {}
-        self._layouts: dict[int, tuple] = {}  # per number of points: the outputs' offsets and shapes
+        self._views: dict[int, tuple] = {}  # per number of points: each output's slice and shape
         self._inputs = [(k, i in self.shared) for i, k in enumerate(self._sizes_in)]
         per_point = [i for i, k in enumerate(self._sizes_in) if i not in self.shared and k]
         self._first = per_point[0] if per_point else -1  # the input that tells the number of points
-        self._pointers_in = ctypes.c_void_p * function.n_in()
-        self._pointers_out = ctypes.c_void_p * function.n_out()
+        self._out_per_point = sum(rows * cols for rows, cols in self._shapes_out)
         self._library = self._compile()
         self.compiled = self._library is not None
 
@@ -281,10 +301,11 @@ class MappedKernel:
             for g in (pre, core)
         }
         shared_args = [f"  arg[{j}] = in[{i}];" for j, i in enumerate(self.shared)] or ["  arg[0] = 0;"]
+        offsets = [0, *accumulate(f.nnz_out(i) for i in range(f.n_out()))]
         point_args = [
             f"    arg[{i}] = in[{i}]" + ("" if i in self.shared else f" + k * {k}") + ";"
             for i, k in enumerate(self._sizes_in)
-        ] + [f"    res[{i}] = out[{i}] + k * {f.nnz_out(i)};" for i in range(f.n_out())]
+        ] + [f"    res[{i}] = out + n * {offsets[i]} + k * {f.nnz_out(i)};" for i in range(f.n_out())]
         source += _MAP_DRIVER.format(
             name=name,
             pre=internal[pre.name()],
@@ -309,7 +330,7 @@ class MappedKernel:
             return None
         library = ctypes.CDLL(str(path))
         loop = getattr(library, f"{name}_map")
-        loop.argtypes = [ctypes.POINTER(ctypes.c_void_p), ctypes.POINTER(ctypes.c_void_p), ctypes.c_long]
+        loop.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long]  # addresses as ints: no conversions
         loop.restype = ctypes.c_int
         return library, loop
 
@@ -333,20 +354,18 @@ class MappedKernel:
                 mapped = self.function.map(f"{self.name}_map", "serial", n, list(self.shared), [])
                 self._fallback[n] = Evaluator(mapped)
             return self._fallback[n](*arrays)
-        layout = self._layouts.get(n)
-        if layout is None:
+        views = self._views.get(n)
+        if views is None:
             sizes = [rows * cols * n for rows, cols in self._shapes_out]
             offsets = [0, *accumulate(sizes)]
             shapes = [None if cols * n == 1 else (rows, cols * n) for rows, cols in self._shapes_out]
-            layout = self._layouts[n] = (offsets, list(zip(offsets[:-1], offsets[1:], shapes, strict=True)))
-        offsets, parts = layout
-        block = np.empty(max(offsets[-1], 1))  # every output in one allocation
-        base = _address(block)
-        pointers_out = self._pointers_out(*[base + 8 * o for o in offsets[:-1]])
-        if self._library[1](self._pointers_in(*map(_address, arrays)), pointers_out, n):
+            views = self._views[n] = list(zip(offsets[:-1], offsets[1:], shapes, strict=True))
+        block = np.empty(max(self._out_per_point * n, 1))  # every output in one allocation
+        addresses = np.fromiter(map(_address, arrays), np.uintp, len(arrays))
+        if self._library[1](_address(addresses), _address(block), n):
             raise RuntimeError(f"{self.name}: evaluation failed")
         return tuple(
-            block[a:b] if shape is None else block[a:b].reshape(shape, order="F") for a, b, shape in parts
+            block[a:b] if shape is None else block[a:b].reshape(shape, order="F") for a, b, shape in views
         )
 
 
@@ -360,8 +379,9 @@ def _address(a: np.ndarray) -> int:
 
 
 _MAP_DRIVER = """
-/* {name}_map: {name} at n points; in[i] holds n points side by side, or one value if shared. */
-CASADI_SYMBOL_EXPORT int {name}_map(const casadi_real **in, casadi_real **out, long n) {{
+/* {name}_map: {name} at n points; in[i] holds n points side by side, or one value if shared; out
+ * holds the outputs one after the other, each its n points side by side. */
+CASADI_SYMBOL_EXPORT int {name}_map(const casadi_real **in, casadi_real *out, long n) {{
   const casadi_real *arg[{sz_arg}];
   casadi_real *res[{sz_res}], c[{n_c}], w[{sz_w}];
   casadi_int iw[{sz_iw}];

@@ -237,17 +237,26 @@ def determinant_sign(A: sp.spmatrix | np.ndarray, **lu_options: Any) -> float:
 
 
 def log_determinant(A: sp.spmatrix | np.ndarray, **lu_options: Any) -> tuple[float, float]:
-    """``(sign det A, log |det A|)`` from an LU factorisation of ``A`` itself (``(0, -inf)`` when
-    singular): ``|det A| = prod |U_ii|``, the sign that of the pivots and both permutations."""
+    """``(sign det A, log |det A|)`` from an LU factorisation of ``A`` itself (the structured one where
+    ``A`` offers it; ``(0, -inf)`` when singular): ``|det A| = prod |U_ii|``, the sign that of the pivots
+    and both permutations."""
     if A.shape[0] <= DENSE_LIMIT:
         sign, log_abs = np.linalg.slogdet(A.toarray() if sp.issparse(A) else np.asarray(A, dtype=float))
         return float(sign), float(log_abs)
     try:
-        lu = sparse_lu(A, **lu_options)
+        lu = _structured(A, lu_options) or sparse_lu(A, **lu_options)
     except RuntimeError:
         return 0.0, -np.inf
+    return lu_sign(lu), lu_log_abs(lu)
+
+
+def lu_log_abs(lu) -> float:
+    """``log |det A|`` from ``P_r A P_c = L U``: ``sum log |U_ii|``, or the ``log_abs()`` of a
+    factorisation that has one (a structured LU)."""
+    if hasattr(lu, "log_abs"):
+        return float(lu.log_abs())
     with np.errstate(divide="ignore"):
-        return lu_sign(lu), float(np.sum(np.log(np.abs(lu.U.diagonal()))))
+        return float(np.sum(np.log(np.abs(lu.U.diagonal()))))
 
 
 def lu_sign(lu) -> float:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from functools import cached_property
+from itertools import pairwise
 
 import numpy as np
 
@@ -51,6 +52,7 @@ from .homoclinic import FixedPeriodProblem, homoclinic_curve
 CURVE_KINDS = ("LPC", "PD", "NS")
 HOM_ADAPT_EVERY = 3  # a homoclinic curve's orbits grow long: its mesh adapted every few steps
 RESONANCES = {"R1": "1:1", "R2": "1:2", "R3": "1:3", "R4": "1:4"}
+ZIGZAG_STEPS = 3  # two CP labels this few points apart are one zigzag of the corrector (_drop_zigzags)
 
 
 class CycleBifurcationCurve(ContinuationProblem):
@@ -380,6 +382,23 @@ def _generalised_hopf(problem: CycleBifurcationCurve, branch: Branch, at_start: 
     )
 
 
+def _drop_zigzags(curve: Branch) -> None:
+    """Drop the CP labels that come in pairs within :data:`ZIGZAG_STEPS` points: the fold curve
+    reversed and resumed at once, a zigzag of the corrector (where the mesh only just resolves the
+    orbit's corners), not two cusps of cycles (after a cusp the curve runs back along itself). Each
+    pair dropped is stated in ``curve.notes``."""
+    cusps = [s for s in curve.special if s.type == "CP"]
+    pairs = [(a, b) for a, b in pairwise(cusps) if b.index - a.index <= ZIGZAG_STEPS]
+    dropped = {id(s) for pair in pairs for s in pair}
+    curve.special = [s for s in curve.special if id(s) not in dropped]
+    for a, b in pairs:
+        where = " and ".join(", ".join(f"{q} = {s.params[q]:.8g}" for q in curve.parameters) for s in (a, b))
+        curve.notes.append(
+            f"CP pair at {where} dropped: the fold curve reversed and resumed within {b.index - a.index} "
+            "steps (a corrector zigzag, not cusps of cycles)"
+        )
+
+
 def _resonance_note(curve: Branch) -> str:
     """What the NS curve says about strong resonances: those found, or their absence over its ``k``."""
     k = np.cos(curve.column("angle"))
@@ -442,6 +461,7 @@ def cycle_bifurcation_curve(
     label = f"{special_point.type} curve" if progress else None
     curve = continue_curve(problem, problem.u0, indices, plane, settings, corrector="newton", progress=label)
     if problem.kind == "LPC":
+        _drop_zigzags(curve)
         for at_start, stop in zip((True, False), curve.stops, strict=True):
             if stop.reason is StopReason.SPECIAL_POINT and curve.n_points >= 3:
                 _generalised_hopf(problem, curve, at_start)

@@ -281,8 +281,14 @@ class PeriodicProblem(ContinuationProblem):
 
     def interval_errors(self, u: np.ndarray) -> np.ndarray:
         """The estimated error each interval adds to orbit ``u``, relative to the state ranges
-        (:func:`~flutter_casadi.periodic.collocation.mesh.defect_errors`)."""
-        return defect_errors(self.system.defects(u, self.data()), self.layout.profile_of(u))
+        (:func:`~flutter_casadi.periodic.collocation.mesh.defect_errors`); the last ones kept (an
+        accepted point asks for them to choose its mesh, then for its output)."""
+        last = self.__dict__.get("_last_errors")
+        if last is not None and last[:2] == (self.mesh, self.params) and np.array_equal(last[2], u):
+            return last[3]
+        errors = defect_errors(self.system.defects(u, self.data()), self.layout.profile_of(u))
+        self._last_errors = (self.mesh, dict(self.params), np.array(u, float), errors)
+        return errors
 
     def intervals_needed(self, u: np.ndarray, errors: np.ndarray | None = None) -> int:
         """The NTST for orbit ``u``: with ``mesh_tol``, that of the mesh meeting it

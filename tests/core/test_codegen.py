@@ -279,7 +279,9 @@ def test_cycle_bifurcation_assembly_equals_the_symbolic_system(kind, free):
 @needs_cc
 def test_compiled_and_vm_paths_give_the_same_continuation_points(monkeypatch):
     """An orbit family of the Hopf normal form followed with generated C and with CasADi's VM: the
-    same points to 1e-10 (the kernels agree to rounding; Newton amplifies nothing beyond that)."""
+    same points to 1e-9 (the kernels agree to rounding, but the C path factorises by condensation and
+    the VM's by SuperLU, so each corrector stops at another iterate within its tolerance, the residual
+    1e-10 relative to its terms)."""
     from flutter_casadi.core.continuation import Settings, continue_branch
     from flutter_casadi.periodic import PeriodicProblem
 
@@ -296,7 +298,7 @@ def test_compiled_and_vm_paths_give_the_same_continuation_points(monkeypatch):
     (c_compiled, c_points), (vm_compiled, vm_points) = family(True), family(False)
     assert c_compiled and not vm_compiled
     assert c_points.shape == vm_points.shape and c_points.shape[0] == 13
-    assert np.max(np.abs(c_points - vm_points)) < 1e-10
+    assert np.max(np.abs(c_points - vm_points)) < 1e-9
 
 
 @pytest.mark.parametrize("generated_c", [True, False])

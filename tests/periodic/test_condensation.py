@@ -1,5 +1,5 @@
-"""The condensed LU of the bordered collocation Jacobian: the solutions and determinant signs of a
-dense factorisation, and SuperLU on the whole when an interval cannot be condensed."""
+"""The condensed LU of the bordered collocation Jacobian: the solutions, determinant signs and
+moduli of a dense factorisation, and SuperLU on the whole when an interval cannot be condensed."""
 
 from __future__ import annotations
 
@@ -8,17 +8,11 @@ import pytest
 
 from flutter_casadi.core import sparse
 from flutter_casadi.model.library import load_model
-from flutter_casadi.periodic.collocation import assembly, condensation
+from flutter_casadi.periodic.collocation import condensation
 from flutter_casadi.periodic.collocation.mesh import Mesh
 from flutter_casadi.periodic.collocation.system import CollocationSystem
 
 needs_library = pytest.mark.skipif(condensation.library() is None, reason="no C compiler")
-
-
-@pytest.fixture(autouse=True)
-def condense_every_size(monkeypatch):
-    """Condensation for the small systems of these tests too."""
-    monkeypatch.setattr(assembly, "CONDENSE_UNKNOWNS", 0)
 
 
 def _system_and_point(model_name: str, param: str, ntst: int, ncol: int, seed: int):
@@ -52,8 +46,9 @@ def test_condensed_solve_and_sign_equal_a_dense_factorisation(model_name, param,
         b = rng.standard_normal(u.size)
         expected = np.linalg.solve(dense, b)
         np.testing.assert_allclose(lu.solve(b), expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max())
-        sign = np.linalg.slogdet(dense)[0]
+        sign, log_abs = np.linalg.slogdet(dense)
         assert lu.sign() == sign == sparse.determinant_sign(J)
+        assert sparse.log_determinant(J) == pytest.approx((sign, log_abs), rel=1e-10, abs=1e-10)
         solve, with_sign = sparse.factorize(J, with_sign=True)
         assert with_sign == sign
         np.testing.assert_allclose(solve(b), expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max())
@@ -78,3 +73,40 @@ def test_a_singular_interval_falls_back_to_superlu():
     J.structured_lu = lambda options: None  # declined: factorize uses SuperLU on the whole
     b = rng.standard_normal(u.size)
     np.testing.assert_allclose(sparse.factorize(J)(b), np.linalg.solve(J.toarray(), b), rtol=1e-8, atol=1e-10)
+
+
+def _reduced_matrix(N: int, n: int, red: np.ndarray, red_dense: np.ndarray) -> np.ndarray:
+    """The reduced system as a dense matrix: block rows ``A_i x_i + B_i x_(i+1) + c_i [T, lambda]``,
+    the periodicity ``x_0 - x_N`` and the dense rows."""
+    R = n * (N + 1) + 2
+    A = np.zeros((R, R))
+    for i in range(N):
+        A[i * n : (i + 1) * n, i * n : (i + 2) * n] = red[i, :, : 2 * n]
+        A[i * n : (i + 1) * n, R - 2 :] = red[i, :, 2 * n :]
+    A[N * n : N * n + n, :n] = np.eye(n)
+    A[N * n : N * n + n, N * n : N * n + n] = -np.eye(n)
+    A[N * n + n :] = red_dense
+    return A
+
+
+@needs_library
+@pytest.mark.parametrize(("N", "n"), [(1, 2), (2, 1), (5, 3), (40, 4), (12, 18)])
+def test_the_block_elimination_solves_the_reduced_system_with_its_determinant(N, n):
+    rng = np.random.default_rng(N * 100 + n)
+    red, red_dense = rng.standard_normal((N, n, 2 * n + 2)), rng.standard_normal((2, n * (N + 1) + 2))
+    A = _reduced_matrix(N, n, red, red_dense)
+    lu = condensation.BlockLU.factorize(N, n, 2, red, red_dense)
+    b = rng.standard_normal(A.shape[0])
+    expected = np.linalg.solve(A, b)
+    np.testing.assert_allclose(lu.solve(b), expected, rtol=1e-9, atol=1e-10 * np.abs(expected).max())
+    sign, log_abs = np.linalg.slogdet(A)
+    assert (lu.sign(), lu.log_abs()) == pytest.approx((sign, log_abs), rel=1e-10)
+
+
+@needs_library
+def test_a_zero_pivot_of_the_block_elimination_is_declined():
+    N, n = 4, 2
+    rng = np.random.default_rng(3)
+    red, red_dense = rng.standard_normal((N, n, 2 * n + 2)), rng.standard_normal((2, n * (N + 1) + 2))
+    red[0, :, n : 2 * n] = red[1, :, :n] = 0.0  # x_1 only in the dense rows (two of its n columns)
+    assert condensation.BlockLU.factorize(N, n, 2, red, red_dense) is None

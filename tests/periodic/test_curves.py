@@ -109,3 +109,21 @@ def test_lpc_curve_passes_a_cusp_of_cycles_and_labels_it():
     assert cusp.params["mu"] == pytest.approx(0.125, abs=1e-4)
     assert cusp.params["beta"] == pytest.approx(-0.75, abs=1e-4)
     assert [s.reason.value for s in curve.stops] == ["range_end", "range_end"]
+
+
+def test_a_pair_of_cp_labels_a_step_or_two_apart_is_dropped_as_a_zigzag():
+    """Two CP labels within ZIGZAG_STEPS points are the corrector's zigzag: dropped with a note; a
+    CP on its own (a cusp of cycles, after which the curve runs back along itself) stays."""
+    from flutter_casadi.core.branch import Branch, SpecialPoint
+    from flutter_casadi.periodic.curves import ZIGZAG_STEPS, _drop_zigzags
+
+    def label(kind: str, index: int) -> SpecialPoint:
+        return SpecialPoint(kind, index, {"K_theta": 0.5 + index / 100, "K_psi": 0.2}, np.zeros(2))
+
+    curve = Branch(kind="LPC", parameters=["K_theta", "K_psi"], params={}, state_names=["x", "y"])
+    curve.special = [label("EP", 0), label("CP", 10), label("CP", 10 + ZIGZAG_STEPS), label("CP", 40)]
+    curve.special += [label("EP", 60)]
+    _drop_zigzags(curve)
+    assert [(s.type, s.index) for s in curve.special] == [("EP", 0), ("CP", 40), ("EP", 60)]
+    (note,) = curve.notes
+    assert "K_theta = 0.6" in note and "K_theta = 0.63" in note and "zigzag" in note

@@ -55,12 +55,10 @@ from ...core.sparse import csc_template, with_pattern
 from .condensation import Condensation
 from .scheme import interval_function, interval_node_indices
 
-# the bordered Jacobian of larger systems is factorised by condensation (.condensation): at figure 9's
-# 4806 unknowns 3 times faster than SuperLU on the whole; below, SuperLU's LU costs under a millisecond
-# and the results stay those of the whole matrix's LU bitwise (condensation changes them by rounding,
-# which near degenerate points, such as an orbit shrinking onto a Hopf point, or through the adapted
-# meshes of the freeplay models, shows in detections and steps)
-CONDENSE_UNKNOWNS = 2000
+# the bordered Jacobian is factorised by condensation (.condensation) wherever the interval work is
+# compiled: half the time of SuperLU on the whole at every size from a few hundred unknowns (tor at
+# NTST 35 to 400: 0.7 against 1.0 ms up to 1.9 against 5.1 ms), 3 times less at figure 9's 4806;
+# systems of up to DENSE_LIMIT unknowns are factorised dense before either is considered
 KERNELS_KEPT = 16  # interval kernels remembered (models x parameters x NCOL)
 
 
@@ -117,7 +115,7 @@ class CollocationAssembly:
         )
         self.compiled = self._full.compiled
         self._pattern()
-        condense = self.compiled and lay.size > CONDENSE_UNKNOWNS and Condensation.available(n, m)
+        condense = self.compiled and Condensation.available(n, m)
         self._condensation = Condensation(n, m, N) if condense else None
         self._phase: tuple[np.ndarray, np.ndarray] | None = None  # (reference, c) last computed
         self._last: tuple | None = None  # (u, data, kernel outputs) last evaluated

@@ -26,11 +26,12 @@ remeshing or moving the reference changes numbers, never the graph.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import casadi as ca
 import numpy as np
 
+from ...core import codegen
 from ...model.ode import Model
 from .mesh import Mesh
 from .scheme import CollocationScheme, interval_function, interval_node_indices
@@ -144,18 +145,6 @@ class CollocationSystem(LazySymbolic):
 
         return CollocationAssembly(self)
 
-    @cached_property
-    def _defect(self) -> ca.Function:
-        """``(Y, T, h, p) -> h (y' - T f(y))`` of every interval at its ``m + 1`` nodes, ``n x (m + 1) N``."""
-        n, m, N = self.layout.n_states, self.layout.ncol, self.layout.ntst
-        Y, T, h = ca.SX.sym("Y", n, m + 1), ca.SX.sym("T"), ca.SX.sym("h")
-        p = ca.SX.sym("p", self.layout.n_params)
-        z = np.linspace(0.0, 1.0, m + 1)
-        slopes = ca.mtimes(Y, ca.DM(np.array([[lj.deriv()(x) for lj in self.scheme.basis] for x in z]).T))
-        f = self.model.function.map(m + 1)(Y, p)  # the polynomial at its nodes is Y itself
-        one = ca.Function("defect_interval", [Y, T, h, p], [slopes - h * T * f])
-        return one.map("defect", "serial", N, [1, 3], [])
-
     def defects(self, u: np.ndarray, data: np.ndarray) -> np.ndarray:
         """``h_i (y'(tau) - T f(y(tau), p))`` of the collocation polynomial at the nodes of every interval,
         ``(N, m + 1, n)``: zero at the Gauss points, and at the nodes of the order of the error that
@@ -164,9 +153,9 @@ class CollocationSystem(LazySymbolic):
         n, m, N = lay.n_states, lay.ncol, lay.ntst
         p = np.array(data[lay.params_block], dtype=float)
         p[self.param_slot] = u[lay.parameter]
-        blocks = lay.profile_of(u)[interval_node_indices(N, m)]  # (N, m + 1, n)
-        Y = np.transpose(blocks, (2, 0, 1)).reshape(n, N * (m + 1))
-        out = np.asarray(self._defect(Y, u[lay.period], np.diff(data[lay.mesh_block])[None, :], p))
+        blocks = lay.profile_of(u)[interval_node_indices(N, m)]  # (N, m + 1, n): Y_i column-major
+        h = np.diff(data[lay.mesh_block])
+        (out,) = defect_kernel(self.model, m)(blocks.reshape(-1), u[lay.period : lay.period + 1], h, p)
         return np.transpose(out.reshape(n, N, m + 1), (1, 2, 0))
 
     def phase_interval(self) -> ca.Function:
@@ -226,3 +215,23 @@ class CollocationSystem(LazySymbolic):
         """The ``N`` interval Jacobians ``J_i = d(collocation equations of interval i) / d(y_{i,0..m})``,
         ``(N, n m, n (m + 1))`` with node-major columns: the blocks that Floquet condensation works on."""
         return self.numeric.interval_blocks(u, data)
+
+
+def defect_kernel(model: Model, ncol: int) -> codegen.MappedKernel:
+    """``(Y_i, T, h_i, p) -> h_i (y' - T f(y, p))`` at an interval's ``m + 1`` nodes (``n x (m + 1)``),
+    mapped over the intervals (``T`` and ``p`` shared); one per model and ``NCOL``, every mesh size
+    sharing it (and per state of :func:`~flutter_casadi.core.codegen.enabled`)."""
+    return _defect_kernel(model, ncol, codegen.enabled())
+
+
+@lru_cache(maxsize=16)
+def _defect_kernel(model: Model, ncol: int, generated_c: bool) -> codegen.MappedKernel:
+    n = model.n_states
+    Y, T, h = ca.SX.sym("Y", n, ncol + 1), ca.SX.sym("T"), ca.SX.sym("h")
+    p = ca.SX.sym("p", len(model.params))
+    basis = CollocationScheme(ncol).basis
+    z = np.linspace(0.0, 1.0, ncol + 1)
+    slopes = ca.mtimes(Y, ca.DM(np.array([[lj.deriv()(x) for lj in basis] for x in z]).T))
+    f = model.function.map(ncol + 1)(Y, p)  # the polynomial at its nodes is Y itself
+    name = f"collocation_defect_{codegen.c_identifier(model.name)}_{ncol}"
+    return codegen.MappedKernel(ca.Function(name, [Y, T, h, p], [slopes - h * T * f]), [1, 3])
