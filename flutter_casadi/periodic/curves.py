@@ -126,6 +126,13 @@ class CycleBifurcationCurve(ContinuationProblem):
         """``H`` and ``H_u`` in the Evaluator convention, from the defining system's numeric assembly."""
         return (lambda u, data: (self.defining.H(u, data),)), (lambda u, data: (self.defining.H_u(u, data),))
 
+    def bordered_jacobian(self, u: np.ndarray, row: np.ndarray):
+        """``[H_u; row^T]`` from the defining system's numeric assembly (condensed by intervals)."""
+        numeric = self.defining.numeric
+        if numeric is None:
+            return super().bordered_jacobian(u, row)
+        return numeric.bordered_jacobian(u, self.data(), row)
+
     def data(self) -> np.ndarray:
         params = self.model.parameter_vector(self.params)
         return np.concatenate([self.layout.pack_data(self.mesh, params, self.reference), self.aux_reference])

@@ -35,7 +35,7 @@ def _system_and_point(model_name: str, param: str, ntst: int, ncol: int, seed: i
 )
 def test_condensed_solve_and_sign_equal_a_dense_factorisation(model_name, param, ntst, ncol):
     system, u, data, rng = _system_and_point(model_name, param, ntst, ncol, 0)
-    assert system.numeric._condensation is not None
+    assert system.numeric.condensed is not None
     signs = set()
     rows = [rng.standard_normal(u.size) for _ in range(3)]
     for row in [*rows, *(-r for r in rows)]:  # det is linear in the bordering row: both signs
@@ -64,39 +64,33 @@ def test_a_singular_interval_falls_back_to_superlu():
     numeric = system.numeric
     row = rng.standard_normal(u.size)
     J = numeric.bordered_jacobian(u, data, row)
-    blocks, r_T, r_lam, dense = J.structured_lu.args
-    broken = np.array(blocks)
-    lay = system.layout
-    n, m = lay.n_states, lay.ncol
-    broken[:, n : n * m] = 0.0  # interval 0's interior columns (side by side, column-major)
-    assert numeric._condensation.factorize(broken, r_T, r_lam, dense, {}) is None
+    n, m = system.layout.n_states, system.layout.ncol
+    broken = J.data.copy()
+    columns = np.repeat(np.arange(J.shape[1]), np.diff(J.indptr))
+    broken[(columns >= n) & (columns < n * m)] = 0.0  # interval 0's interior columns
+    assert numeric.condensed.factorize(broken, {}) is None
     J.structured_lu = lambda options: None  # declined: factorize uses SuperLU on the whole
     b = rng.standard_normal(u.size)
     np.testing.assert_allclose(sparse.factorize(J)(b), np.linalg.solve(J.toarray(), b), rtol=1e-8, atol=1e-10)
 
 
-def _reduced_matrix(N: int, n: int, red: np.ndarray, red_dense: np.ndarray) -> np.ndarray:
-    """The reduced system as a dense matrix: block rows ``A_i x_i + B_i x_(i+1) + c_i [T, lambda]``,
-    the periodicity ``x_0 - x_N`` and the dense rows."""
-    R = n * (N + 1) + 2
-    A = np.zeros((R, R))
-    for i in range(N):
-        A[i * n : (i + 1) * n, i * n : (i + 2) * n] = red[i, :, : 2 * n]
-        A[i * n : (i + 1) * n, R - 2 :] = red[i, :, 2 * n :]
-    A[N * n : N * n + n, :n] = np.eye(n)
-    A[N * n : N * n + n, N * n : N * n + n] = -np.eye(n)
-    A[N * n + n :] = red_dense
-    return A
-
-
 @needs_library
-@pytest.mark.parametrize(("N", "n"), [(1, 2), (2, 1), (5, 3), (40, 4), (12, 18)])
-def test_the_block_elimination_solves_the_reduced_system_with_its_determinant(N, n):
-    rng = np.random.default_rng(N * 100 + n)
-    red, red_dense = rng.standard_normal((N, n, 2 * n + 2)), rng.standard_normal((2, n * (N + 1) + 2))
-    A = _reduced_matrix(N, n, red, red_dense)
-    lu = condensation.BlockLU.factorize(N, n, 2, red, red_dense)
-    b = rng.standard_normal(A.shape[0])
+@pytest.mark.parametrize(
+    ("N", "nb", "ns"), [(1, 2, 2), (2, 1, 2), (5, 3, 3), (40, 4, 2), (12, 18, 2), (7, 6, 4)]
+)
+def test_the_block_elimination_solves_the_reduced_system_with_its_determinant(N, nb, ns):
+    """Block rows ``A_i x_i + B_i x_(i+1) + C_i s``, boundary rows in ``[x_0, x_N, s]`` and dense rows:
+    the solution, sign and log-modulus of the determinant of a dense factorisation."""
+    rng = np.random.default_rng(N * 100 + nb)
+    R = (N + 1) * nb + ns
+    red, boundary = rng.standard_normal((N, nb, 2 * nb + ns)), rng.standard_normal((nb, 2 * nb + ns))
+    dense = rng.standard_normal((ns, R))
+    A = condensation.reduced_matrix(N, nb, ns, red, boundary, dense).toarray()
+    assert (
+        A[N * nb, 0] == boundary[0, 0] and A[N * nb, N * nb] == boundary[0, nb] and A[0, nb] == red[0, 0, nb]
+    )
+    lu = condensation.BlockLU.factorize(N, nb, ns, red, boundary, dense)
+    b = rng.standard_normal(R)
     expected = np.linalg.solve(A, b)
     np.testing.assert_allclose(lu.solve(b), expected, rtol=1e-9, atol=1e-10 * np.abs(expected).max())
     sign, log_abs = np.linalg.slogdet(A)
@@ -105,8 +99,63 @@ def test_the_block_elimination_solves_the_reduced_system_with_its_determinant(N,
 
 @needs_library
 def test_a_zero_pivot_of_the_block_elimination_is_declined():
-    N, n = 4, 2
+    N, nb, ns = 4, 2, 2
     rng = np.random.default_rng(3)
-    red, red_dense = rng.standard_normal((N, n, 2 * n + 2)), rng.standard_normal((2, n * (N + 1) + 2))
-    red[0, :, n : 2 * n] = red[1, :, :n] = 0.0  # x_1 only in the dense rows (two of its n columns)
-    assert condensation.BlockLU.factorize(N, n, 2, red, red_dense) is None
+    red, boundary = rng.standard_normal((N, nb, 2 * nb + ns)), rng.standard_normal((nb, 2 * nb + ns))
+    dense = rng.standard_normal((ns, (N + 1) * nb + ns))
+    red[0, :, nb : 2 * nb] = red[1, :, :nb] = 0.0  # x_1 only in the dense rows
+    assert condensation.BlockLU.factorize(N, nb, ns, red, boundary, dense) is None
+
+
+@needs_library
+@pytest.mark.parametrize("kind", ["LPC", "PD", "NS"])
+def test_the_defining_systems_are_condensed_to_a_dense_factorisations_solution(kind):
+    """The square LPC, PD and NS systems (two profiles, three for NS, and their scalars): the condensed
+    LU solves them with the sign and log-modulus of the determinant of a dense factorisation."""
+    from flutter_casadi.periodic.defining_systems import CycleBifurcationSystem
+
+    model = load_model("basic-freeplay")
+    system = CycleBifurcationSystem(model, kind, ("K_theta",), ("linear",), 6, 4)
+    assert system.numeric.condensed is not None
+    mesh = Mesh.uniform(6, 4)
+    rng = np.random.default_rng(7)
+    phase = 2 * np.pi * mesh.nodes[:, None] * np.arange(1, 5)[None, :]
+    profile = 1e-2 * np.cos(phase) + 1e-3 * rng.standard_normal((mesh.n_nodes, 4))
+    u = np.concatenate([profile.ravel(), [0.4, 0.15], rng.standard_normal(system.aux_size)])
+    data = system.collocation.layout.pack_data(mesh, model.parameter_vector(), profile)
+    J = system.H_u(u, np.concatenate([data, rng.standard_normal(system.reference_size)]))
+    lu = J.structured_lu({})
+    dense = J.toarray()
+    b = rng.standard_normal(u.size)
+    expected = np.linalg.solve(dense, b)
+    np.testing.assert_allclose(lu.solve(b), expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max())
+    sign, log_abs = np.linalg.slogdet(dense)
+    assert (lu.sign(), lu.log_abs()) == pytest.approx((sign, log_abs), rel=1e-9)
+
+
+@needs_library
+def test_a_curves_bordered_system_is_condensed_to_a_dense_factorisations_solution():
+    """The LPC system in two free parameters, bordered by a row as the engine borders it: the same
+    matrix as ``[H_u; row^T]`` stacked, solved by condensation as a dense factorisation solves it."""
+    from flutter_casadi.periodic.defining_systems import CycleBifurcationSystem
+
+    model = load_model("basic-freeplay")
+    system = CycleBifurcationSystem(model, "LPC", ("K_theta", "K_psi"), ("linear", "linear"), 5, 3)
+    assert system.numeric.condensed is None  # not square
+    mesh = Mesh.uniform(5, 3)
+    rng = np.random.default_rng(8)
+    profile = 1e-2 * np.cos(2 * np.pi * mesh.nodes[:, None] * np.arange(1, 5)[None, :])
+    u = np.concatenate([profile.ravel(), [0.4, 0.15, 0.3], rng.standard_normal(system.aux_size)])
+    data = np.concatenate(
+        [system.collocation.layout.pack_data(mesh, model.parameter_vector(), profile),
+         rng.standard_normal(system.reference_size)]
+    )  # fmt: skip
+    row = rng.standard_normal(u.size)
+    J = system.numeric.bordered_jacobian(u, data, row)
+    stacked = sparse.with_row(system.H_u(u, data), row).toarray()
+    np.testing.assert_array_equal(J.toarray(), stacked)
+    b = rng.standard_normal(u.size)
+    expected = np.linalg.solve(stacked, b)
+    np.testing.assert_allclose(
+        J.structured_lu({}).solve(b), expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max()
+    )

@@ -52,7 +52,7 @@ from ...core import codegen
 from ...core.evaluation import Evaluator
 from ...core.scales import to_natural
 from ...core.sparse import csc_template, with_pattern
-from .condensation import Condensation
+from .condensation import IntervalStructure
 from .scheme import interval_function, interval_node_indices
 
 # the bordered Jacobian is factorised by condensation (.condensation) wherever the interval work is
@@ -115,8 +115,7 @@ class CollocationAssembly:
         )
         self.compiled = self._full.compiled
         self._pattern()
-        condense = self.compiled and Condensation.available(n, m)
-        self._condensation = Condensation(n, m, N) if condense else None
+        self.condensed = IntervalStructure.of(self._bordered[1], [0], n, m, N) if self.compiled else None
         self._phase: tuple[np.ndarray, np.ndarray] | None = None  # (reference, c) last computed
         self._last: tuple | None = None  # (u, data, kernel outputs) last evaluated
 
@@ -193,13 +192,8 @@ class CollocationAssembly:
         """
         order, template = self._bordered
         matrix = with_pattern(template, np.concatenate([self._values(u, data), row])[order])
-        if self._condensation is not None:
-            _, blocks, r_T, r_lam = self._kernel_values(u, data)
-            dense = np.zeros((2, self.layout.size))
-            dense[0, : self.layout.period] = self.phase_coefficients(data).ravel()
-            dense[1] = row
-            arrays = (blocks, r_T.ravel(order="F"), r_lam.ravel(order="F"), dense)
-            matrix.structured_lu = partial(self._condensation.factorize, *arrays)
+        if self.condensed is not None:
+            matrix.structured_lu = partial(self.condensed.factorize, matrix.data)
         return matrix
 
     def interval_blocks(self, u: np.ndarray, data: np.ndarray) -> np.ndarray:
@@ -300,6 +294,10 @@ class CycleBifurcationAssembly:
             self._kernel = Evaluator(kernel.map(f"{kernel.name()}_map", "serial", N, [1, 3, 5], []))
         self.shape = (system.n_equations, system.n_unknowns)
         self._pattern()
+        # the orbit's profile and each eigenfunction's (one per variational block) on the mesh
+        self._profiles = [0, *(system.aux.start + e * lay.period for e in range(self.eigen))]
+        self.condensed = IntervalStructure.of(self._csc[1], self._profiles, n, m, N)
+        self._bordered: tuple | None = None  # built on first use (curves)
 
     # --- the fixed pattern --------------------------------------------------------------------
     def _pattern(self) -> None:
@@ -349,6 +347,7 @@ class CycleBifurcationAssembly:
             parts += [dense(rd + 1, A, 2 * P), dense(rd + 2, A, 2 * P)]
         rows, cols = (np.concatenate([np.asarray(p[i]) for p in parts]) for i in (0, 1))
         self._csc = csc_pattern(rows, cols, self.shape)
+        self._entries = (rows, cols)
 
     # --- evaluation -----------------------------------------------------------------------------
     def _arguments(self, u: np.ndarray, data: np.ndarray):
@@ -405,9 +404,34 @@ class CycleBifurcationAssembly:
         return np.concatenate(parts)
 
     def jacobian(self, u: np.ndarray, data: np.ndarray) -> sp.csc_matrix:
-        """``H_u`` at ``(u, data)``: exact and sparse, on its fixed pattern."""
+        """``H_u`` at ``(u, data)``: exact and sparse, on its fixed pattern; a square one offers its
+        condensed LU (:mod:`.condensation`) as ``structured_lu``."""
         order, template = self._csc
-        return with_pattern(template, self._values(u, data)[order])
+        matrix = with_pattern(template, self._values(u, data)[order])
+        if self.condensed is not None:
+            matrix.structured_lu = partial(self.condensed.factorize, matrix.data)
+        return matrix
+
+    def bordered_jacobian(self, u: np.ndarray, data: np.ndarray, row: np.ndarray) -> sp.csc_matrix:
+        """``[H_u; row^T]`` (a curve's system, one unknown more than equations, bordered by the engine)
+        on its fixed pattern, offering its condensed LU as ``structured_lu``."""
+        if self._bordered is None:
+            rows, cols = self._entries
+            size = self.shape[1]
+            self._bordered = csc_pattern(
+                np.concatenate([rows, np.full(size, self.shape[0])]), np.concatenate([cols, np.arange(size)]),
+                (size, size),
+            )  # fmt: skip
+            lay = self.layout
+            structure = IntervalStructure.of(
+                self._bordered[1], self._profiles, lay.n_states, lay.ncol, lay.ntst
+            )
+            self._bordered = (*self._bordered, structure)
+        order, template, structure = self._bordered
+        matrix = with_pattern(template, np.concatenate([self._values(u, data), row])[order])
+        if structure is not None:
+            matrix.structured_lu = partial(structure.factorize, matrix.data)
+        return matrix
 
     def _values(self, u: np.ndarray, data: np.ndarray) -> np.ndarray:
         """The entries of ``H_u`` in the order of :meth:`_pattern`."""
