@@ -614,7 +614,10 @@ class PeriodicProblem(ContinuationProblem):
         nonsmooth freeplay models the systems' second derivatives are large and Newton's reach
         short, at a fold sharp for the step the tangents oriented along the chord put the sign
         change one step earlier than the engine's, and on a coarse mesh a fold at a corner of the
-        family can be several close folds, the chord's start between them). NS is
+        family can be several close folds, the chord's start between them). Where Newton stops at a
+        singular solution (its residual converged, its step not shrinking), only the secant search's
+        start is tried after the chord's; an LPC no start locates is kept, unlocated, at the test's
+        zero on the branch where the secant search found one (else between its points). NS is
         rejected without a complex pair near the unit circle (a real pair with ``mu_i mu_j = 1`` is
         a neutral saddle), and where its system converges to ``theta = 0`` or ``pi`` (the
         eigenfunction of the trivial multiplier solves it with ``theta = 0`` on every orbit), or
@@ -657,14 +660,16 @@ class PeriodicProblem(ContinuationProblem):
         starts = ["chord", "secant search", "secant search a step earlier"]
         starts += ["point after", "point before"] if name == "LPC" else []
         between = None  # the first start: the orbit on the branch between the two points
+        on_branch = None  # the test's zero on the branch (the secant search), where found
         for how in starts:
             x0 = self._location_start(name, how, ua, ub, fraction)
             if x0 is None:
                 failures.append(f"no start from the {how}")
                 continue
             between = x0 if between is None else between
+            on_branch = x0 if how == "secant search" else on_branch
             event, why, singular = self._solve_defining_system(name, x0, step)
-            if singular:  # every start reaches the same degenerate solution set
+            if singular and how != "chord":  # past the chord's start, the others reach the same
                 failures.append(f"from the {how}: {why}")
                 break
             if event is not None and self._shrunk(event.u, ua, ub):
@@ -676,9 +681,13 @@ class PeriodicProblem(ContinuationProblem):
         if name == "LPC" and between is not None and not self._shrunk(between, ua, ub):
             # the tangent's parameter component changed sign: a fold whatever its system does (on a
             # canard its defining system is as ill-conditioned as the orbit's e^T sensitivity)
-            kept = f"{where} not located, kept at the orbit between its points: "
-            self.dropped.append(kept + "; ".join(failures))
-            return Event(name, between, False, {})
+            at = (
+                "the zero of its test on the branch"
+                if on_branch is not None
+                else "the orbit between its points"
+            )
+            self.dropped.append(f"{where} not located, kept at {at}: " + "; ".join(failures))
+            return Event(name, between if on_branch is None else on_branch, False, {})
         self.dropped.append(f"{where} dropped: " + "; ".join(failures))
         return None
 
