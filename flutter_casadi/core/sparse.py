@@ -13,7 +13,9 @@ The solvers' matrices keep their sparsity pattern from one step to the next (the
 Jacobian's is fixed by ``NTST`` and ``NCOL``), and SuperLU's fill-reducing column ordering depends
 on the pattern alone: :func:`sparse_lu` computes it once per pattern and factorises later matrices
 of that pattern with their columns already in that order (``permc_spec="NATURAL"``), which gives
-the very factors and solutions of a full ``splu`` (bitwise) without the ordering's cost.
+the very factors and solutions of a full ``splu`` (bitwise) without the ordering's cost. The most
+recent orderings are kept, up to :data:`ORDERINGS_KEPT` patterns and :data:`ORDERING_ENTRIES_KEPT`
+nonzeros in all.
 :func:`with_pattern` makes scipy matrices on a known pattern without scipy's checks of it.
 """
 
@@ -35,6 +37,9 @@ import scipy.sparse.linalg as spla
 LU_DEFAULTS: Mapping[str, Any] = {"permc_spec": "MMD_AT_PLUS_A"}
 DENSE_LIMIT = 60  # systems up to this size are factorised dense (LAPACK), whatever their type
 ORDERINGS_KEPT = 32  # column orderings remembered (patterns: meshes, defining systems)
+# and their nonzeros at most (about 24 bytes each kept: the pattern, its permuted copy and the gather;
+# a torus system of 18 states at NTST 345 has 11 million), the most recent always kept
+ORDERING_ENTRIES_KEPT = 20_000_000
 
 
 def to_csc(m: ca.DM) -> sp.csc_matrix:
@@ -195,7 +200,10 @@ def sparse_lu(A: sp.spmatrix, **lu_options: Any) -> spla.SuperLU | _Reordered:
         with _orderings_lock:  # threads of one process (a Dask worker's) share the cache
             _orderings.setdefault(key, []).append(found)
             _orderings.move_to_end(key)
-            while sum(map(len, _orderings.values())) > ORDERINGS_KEPT:
+            while sum(map(len, _orderings.values())) > ORDERINGS_KEPT or (
+                len(_orderings) > 1
+                and sum(o.gather.size for kept in _orderings.values() for o in kept) > ORDERING_ENTRIES_KEPT
+            ):
                 _orderings.popitem(last=False)
         return lu
     permuted = with_pattern(ordering.template, A.data[ordering.gather])

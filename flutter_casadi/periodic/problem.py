@@ -27,6 +27,7 @@ simulated start and the period-doubled start in :mod:`flutter_casadi.periodic.sw
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
 from functools import cached_property
@@ -67,6 +68,10 @@ CROSSING_BRACKET, CROSSING_COSINE = 0.05, 1e-3
 HOM_TOL = 1e-7  # a parameter moving less than this (relative) while the period doubles: HOM
 TAIL_TOL = 100 * HOM_TOL  # past the HOM threshold, detections within this drift are on the tail
 VERTICAL = 1e-9  # a family whose parameter moved less than this (relative) while it grew is vertical
+# collocation systems a problem keeps (the most recently used): the branch's mesh size and the one a
+# location switches to and back from (on_mesh); each holds patterns of its size (25 MB at NTST 80 for
+# 18 states), and a family's adaptations and its special points' refinements meet a dozen sizes
+MESH_SYSTEMS_KEPT = 2
 
 
 def orbit_samples(point: Point, n_states: int, samples: int = 400) -> tuple[np.ndarray, np.ndarray]:
@@ -108,7 +113,7 @@ class PeriodicProblem(ContinuationProblem):
         self.scale = scale
         self.parameters = [param]
         self._scaled = _on_scale(model, param, scale)
-        self._systems: dict[int, CollocationSystem] = {}  # by NTST
+        self._systems: OrderedDict[int, CollocationSystem] = OrderedDict()  # by NTST, least recent first
         self.mesh = mesh
         self.state_names = list(model.states)
         self.params = model.parameter_dict(model.parameter_vector(params))
@@ -144,7 +149,8 @@ class PeriodicProblem(ContinuationProblem):
     @property
     def mesh(self) -> Mesh:
         """The current collocation mesh; setting one of another NTST switches the collocation system
-        (and so the unknowns' layout and size)."""
+        (and so the unknowns' layout and size). The systems of the last :data:`MESH_SYSTEMS_KEPT`
+        sizes are kept for reuse, older ones dropped (built again if met again)."""
         return self._mesh
 
     @mesh.setter
@@ -155,6 +161,9 @@ class PeriodicProblem(ContinuationProblem):
             system = self._systems[mesh.ntst] = CollocationSystem(
                 self._scaled, self.parameters[0], mesh.ntst, mesh.ncol
             )
+        self._systems.move_to_end(mesh.ntst)
+        while len(self._systems) > MESH_SYSTEMS_KEPT:
+            self._systems.popitem(last=False)
         if getattr(self, "system", None) is system:
             return
         self.system, self.layout = system, system.layout

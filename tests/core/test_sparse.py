@@ -99,3 +99,18 @@ def test_log_determinant_against_numpy(size):
     singular = A.tolil()
     singular[:, 0] = 0.0
     assert sparse.log_determinant(singular.tocsc())[0] == 0.0
+
+
+def test_orderings_kept_are_bounded_in_nonzeros(monkeypatch):
+    """Patterns of growing size (meshes refined in turn) keep at most ``ORDERING_ENTRIES_KEPT``
+    nonzeros of orderings, the latest always; it is reused, an evicted one computed again."""
+    monkeypatch.setattr(sparse, "_orderings", type(sparse._orderings)())
+    monkeypatch.setattr(sparse, "ORDERING_ENTRIES_KEPT", 20_000, raising=False)
+    rng = np.random.default_rng(2)
+    matrices = [_banded(rng, n) for n in range(200, 1400, 100)]  # 2.4k to 16.8k nonzeros each
+    for A in matrices:
+        sparse.sparse_lu(A)
+        kept = [o for orderings in sparse._orderings.values() for o in orderings]
+        assert sum(o.gather.size for o in kept) <= max(20_000, A.nnz)
+    assert isinstance(sparse.sparse_lu(matrices[-1]), sparse._Reordered)
+    assert not isinstance(sparse.sparse_lu(matrices[0]), sparse._Reordered)
