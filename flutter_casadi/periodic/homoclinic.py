@@ -15,6 +15,7 @@ the engine are the same.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
@@ -62,11 +63,46 @@ class FixedPeriodProblem(PeriodicProblem):
         u = np.array(u_orbit, float)
         u[lay.period] = self.params[second]
         self.start = u
+        for derived in ("residual", "jacobian", "evaluators"):  # the periodic problem's, if built
+            self.__dict__.pop(derived, None)
+
+    # symbolic (IPOPT, second derivatives): the collocation system's residual with T a datum, built on
+    # first use for the current mesh size (dropped with it, as the periodic problem's are)
+    @cached_property
+    def residual(self) -> ca.Function:
+        lay = self.layout
         um, dm = ca.MX.sym("u", lay.size), ca.MX.sym("data", lay.data_size + 1)
-        G = self.system.residual(*self._mapped(um, dm))
-        self.residual = ca.Function("fixed_period", [um, dm], [G])
-        self.jacobian = ca.Function("G_u", [um, dm], [ca.jacobian(G, um)])
-        self.__dict__.pop("evaluators", None)
+        return ca.Function("fixed_period", [um, dm], [self.system.residual(*self._mapped(um, dm))])
+
+    @cached_property
+    def jacobian(self) -> ca.Function:
+        um, dm = ca.MX.sym("u", self.layout.size), ca.MX.sym("data", self.layout.data_size + 1)
+        return ca.Function("G_u", [um, dm], [ca.jacobian(self.residual(um, dm), um)])
+
+    @cached_property
+    def evaluators(self):
+        """``G`` and ``G_u`` from the collocation system's numeric kernels: the periodic ones at the
+        mapped ``(u, data)``, the period's column replaced by the second parameter's."""
+        numeric = self.system.numeric
+        return (
+            lambda u, data: numeric.residual(*self._mapped(u, data)),
+            lambda u, data: (self._with_second_column(numeric.jacobian(*self._mapped(u, data))[0], u, data),),
+        )
+
+    def bordered_jacobian(self, u: np.ndarray, row: np.ndarray):
+        """``[G_u; row^T]`` on the collocation system's bordered pattern (condensed by intervals)."""
+        uu, dd = self._mapped(u, self.data())
+        return self._with_second_column(self.system.numeric.bordered_jacobian(uu, dd, row), u, self.data())
+
+    def _with_second_column(self, J, u: np.ndarray, data: np.ndarray):
+        """``J`` (the periodic Jacobian, plain or bordered) with its ``T`` column's collocation entries
+        (the first ``N n m`` of the column, in row order) replaced by ``dG/d second``, in place."""
+        P, rows = self.layout.period, self.layout.ntst * self.layout.n_states * self.layout.ncol
+        start = J.indptr[P]
+        J.data[start : start + rows] = self.system.numeric.parameter_column(
+            *self._mapped(u, data), self.second_slot
+        )
+        return J
 
     def _mapped(self, u, data):
         """The periodic problem's ``(u, data)``: ``T`` from the data, ``second`` into the parameters."""

@@ -107,3 +107,33 @@ def test_fig12_end_to_end(tmp_path):
     path = PROBLEMS / "fig12.toml"
     run_problem(path, tmp_path / "out")
     _fig12_checks(json.loads((tmp_path / "out" / "summary.json").read_text()), 2e-3)
+
+
+def test_the_fixed_period_problem_is_assembled_numerically_as_its_symbolic_residual():
+    """The numeric ``G`` and bordered ``G_u`` of a fixed-period orbit (the periodic kernels, the period's
+    column replaced by the second parameter's) against the symbolic residual and CasADi's Jacobian of
+    it; the bordered matrix is solved by condensation as a dense factorisation solves it."""
+    from flutter_casadi.core.evaluation import Evaluator
+    from flutter_casadi.core.sparse import with_row
+    from flutter_casadi.periodic.collocation.mesh import Mesh
+    from flutter_casadi.periodic.homoclinic import FixedPeriodProblem
+
+    model = lorenz()
+    mesh = Mesh.uniform(7, 4)
+    rng = np.random.default_rng(2)
+    profile = np.cos(2 * np.pi * mesh.nodes[:, None] * np.arange(1, 4)[None, :]) + 0.1 * rng.standard_normal(
+        (mesh.n_nodes, 3)
+    )
+    orbit = np.concatenate([profile.ravel(), [1.3, 20.0]])
+    fixed = FixedPeriodProblem(model, ("r", "b"), {"r": 20.0, "b": 8 / 3}, mesh, orbit)
+    u = fixed.start + 1e-2 * rng.standard_normal(fixed.n_unknowns)
+    data = fixed.data()
+    G, J = Evaluator(fixed.residual)(u, data)[0], Evaluator(fixed.jacobian)(u, data)[0]
+    np.testing.assert_allclose(fixed.G(u), np.asarray(G).ravel(), rtol=1e-12, atol=1e-12)
+    row = rng.standard_normal(fixed.n_unknowns)
+    bordered = fixed.bordered_jacobian(u, row)
+    expected = with_row(J, row).toarray()
+    np.testing.assert_allclose(bordered.toarray(), expected, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(fixed.G_u(u).toarray(), expected[:-1], rtol=1e-12, atol=1e-12)
+    b = rng.standard_normal(fixed.n_unknowns)
+    np.testing.assert_allclose(bordered.structured_lu({}).solve(b), np.linalg.solve(expected, b), rtol=1e-8)

@@ -91,6 +91,20 @@ def _collocation_kernels(model, param_slot: int, ncol: int, generated_c: bool) -
     )
 
 
+@lru_cache(maxsize=KERNELS_KEPT)
+def parameter_kernel(model, slot: int, ncol: int, generated_c: bool) -> codegen.MappedKernel:
+    """``(Y_i, T, h_i, p) -> dr_i/dp_slot``, mapped over the intervals (``T`` and ``p`` shared): the
+    collocation residual's derivative in one more parameter (a fixed-period orbit's second)."""
+    n = model.n_states
+    Yv, T, h = ca.SX.sym("Y", n * (ncol + 1)), ca.SX.sym("T"), ca.SX.sym("h")
+    p = ca.SX.sym("p", len(model.params))
+    r = ca.vec(interval_function(model, ncol)(ca.reshape(Yv, n, ncol + 1), T, h, p))
+    name = f"collocation_parameter_{codegen.c_identifier(model.name)}_{slot}_{ncol}"
+    return codegen.MappedKernel(
+        ca.Function(name, [Yv, T, h, p], [ca.densify(ca.jacobian(r, p)[:, slot])]), [1, 3]
+    )
+
+
 class CollocationAssembly:
     """``G``, ``G_u`` and the interval Jacobians of a :class:`CollocationSystem` at numeric ``(u, data)``.
 
@@ -195,6 +209,13 @@ class CollocationAssembly:
         if self.condensed is not None:
             matrix.structured_lu = partial(self.condensed.factorize, matrix.data)
         return matrix
+
+    def parameter_column(self, u: np.ndarray, data: np.ndarray, slot: int) -> np.ndarray:
+        """``dG/dp_slot`` on the collocation rows (interval by interval; the other rows hold no
+        parameter)."""
+        kernel = parameter_kernel(self.system.model, slot, self.layout.ncol, codegen.enabled())
+        (column,) = kernel(*self._arguments(u, data))
+        return column.ravel(order="F")
 
     def interval_blocks(self, u: np.ndarray, data: np.ndarray) -> np.ndarray:
         """The ``N`` interval Jacobians ``dr_i / dY_i`` as an array ``(N, n m, n (m + 1))``."""
