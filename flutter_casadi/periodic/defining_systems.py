@@ -52,6 +52,9 @@ KINDS = ("LPC", "PD", "NS", "BPC")
 NEWTON_TOL = 1e-10
 SYSTEMS_KEPT = 8  # defining systems shared between problems (the most recently used)
 LOCATE_ITERATIONS = 12  # from a detection Newton converges in 5 to 7; more is a start that fails
+# from a location interpolated onto a finer mesh (its error estimate) Newton can creep on the stiff
+# freeplay orbits: figure 14's fold at K_psi = 0.18 needs 13 to 40 there, and is 2.7e-5 off without
+REFINED_ITERATIONS = 40
 # The BPC system holds G_x^T psi beside G: minimum degree on A^T + A fills it badly (gimballed, NTST 80:
 # 19.6 s an LU against COLAMD's 1.7 s); the LPC/PD/NS systems keep the default (0.10 s against 0.39 s)
 LU_OPTIONS = {"BPC": {"permc_spec": "COLAMD"}}
@@ -257,9 +260,10 @@ class CycleBifurcationSystem(LazySymbolic):
         params: np.ndarray,
         reference: np.ndarray,
         aux: np.ndarray | None = None,
+        max_iter: int = LOCATE_ITERATIONS,
     ) -> np.ndarray:
         """Newton on the square system (``m = 1``) from the orbit ``x = [y, T, lambda]`` and the
-        eigenfunction guess ``aux`` (by default :meth:`initial_aux`).
+        eigenfunction guess ``aux`` (by default :meth:`initial_aux`), at most ``max_iter`` iterations.
 
         ``params`` is the full parameter vector and ``reference`` the phase reference profile.
         Returns ``[y, T, lambda, aux]``; :class:`ConvergenceError` when Newton does not converge.
@@ -280,7 +284,7 @@ class CycleBifurcationSystem(LazySymbolic):
             np.concatenate([x, aux]),
             NEWTON_TOL,
             NEWTON_TOL,
-            LOCATE_ITERATIONS,
+            max_iter,
             what,
             lu_options=LU_OPTIONS.get(self.kind),
         ).x

@@ -54,7 +54,7 @@ from .collocation.mesh import (
     shifted,
 )
 from .collocation.system import CollocationSystem, OrbitLayout
-from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle
+from .defining_systems import REFINED_ITERATIONS, CycleBifurcationSystem, defining_system, folded_angle
 
 NEWTON_TOL = 1e-10
 ANGLE_TOL = 1e-4  # an NS point with sin(theta) below this is the multiplier +-1, not a torus
@@ -583,8 +583,9 @@ class PeriodicProblem(ContinuationProblem):
             self.reference = profile.copy()
             try:
                 z = self.defining_system(name).locate(
-                    guess, mesh, self.model.parameter_vector(self.params), self.reference, aux
-                )
+                    guess, mesh, self.model.parameter_vector(self.params), self.reference, aux,
+                    REFINED_ITERATIONS,
+                )  # fmt: skip
             except ConvergenceError:
                 return None
             orbit = z[: self.layout.size]

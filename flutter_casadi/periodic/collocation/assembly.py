@@ -60,6 +60,7 @@ from .scheme import interval_function, interval_node_indices
 # NTST 35 to 400: 0.7 against 1.0 ms up to 1.9 against 5.1 ms), 3 times less at figure 9's 4806;
 # systems of up to DENSE_LIMIT unknowns are factorised dense before either is considered
 KERNELS_KEPT = 16  # interval kernels remembered (models x parameters x NCOL)
+PATTERNS_KEPT = 8  # collocation patterns remembered (mesh sizes: tens of MB each at 18 states)
 
 
 def collocation_kernels(model, param_slot: int, ncol: int) -> tuple:
@@ -105,6 +106,28 @@ def parameter_kernel(model, slot: int, ncol: int, generated_c: bool) -> codegen.
     )
 
 
+@lru_cache(maxsize=PATTERNS_KEPT)
+def collocation_patterns(n: int, m: int, N: int, condensed: bool) -> tuple:
+    """``(plain, bordered, structure)``: the CSC patterns of ``G_u`` and ``[G_u; row^T]`` (each
+    ``(order, template)``, ``order`` taking the assembly's values into it) and the bordered matrix's
+    :class:`~.condensation.IntervalStructure` (None unless ``condensed``); one per layout, shared by
+    every model and problem of that size (they depend on ``n``, ``NCOL`` and ``NTST`` alone)."""
+    rows, cols, P = n * m, n * (m + 1), n * (N * m + 1)
+    block_rows = (np.arange(N)[:, None, None] * rows + np.arange(rows)[None, :, None]).repeat(cols, 2)
+    block_cols = (np.arange(N)[:, None, None] * rows + np.arange(cols)[None, None, :]).repeat(rows, 1)
+    coll, states, end = np.arange(N * rows), np.arange(n), N * rows
+    r = np.concatenate([block_rows.ravel(), coll, coll, end + states, end + states, np.full(P, end + n)])
+    T_lam = [np.full(N * rows, P), np.full(N * rows, P + 1)]
+    c = np.concatenate([block_cols.ravel(), *T_lam, states, P - n + states, np.arange(P)])
+    size = P + 2
+    plain = csc_pattern(r, c, (size - 1, size))
+    border = np.arange(size)  # [G_u; row^T]: the row's entries last in each column
+    bordered = csc_pattern(
+        np.concatenate([r, np.full(size, size - 1)]), np.concatenate([c, border]), (size, size)
+    )
+    return plain, bordered, IntervalStructure.of(bordered[1], [0], n, m, N) if condensed else None
+
+
 class CollocationAssembly:
     """``G``, ``G_u`` and the interval Jacobians of a :class:`CollocationSystem` at numeric ``(u, data)``.
 
@@ -128,42 +151,11 @@ class CollocationAssembly:
             system.model, system.param_slot, m
         )
         self.compiled = self._full.compiled
-        self._pattern()
-        self.condensed = IntervalStructure.of(self._bordered[1], [0], n, m, N) if self.compiled else None
+        self.shape = (lay.size - 1, lay.size)
+        self._periodicity = np.concatenate([np.ones(n), -np.ones(n)])
+        self._plain, self._bordered, self.condensed = collocation_patterns(n, m, N, self.compiled)
         self._phase: tuple[np.ndarray, np.ndarray] | None = None  # (reference, c) last computed
         self._last: tuple | None = None  # (u, data, kernel outputs) last evaluated
-
-    def _pattern(self) -> None:
-        """The CSC pattern of ``G_u`` and the permutation taking the kernel's outputs into it."""
-        lay, rows, cols = self.layout, self.rows, self.cols
-        n, N = lay.n_states, lay.ntst
-        block_rows = (np.arange(N)[:, None, None] * rows + np.arange(rows)[None, :, None]).repeat(cols, 2)
-        block_cols = (np.arange(N)[:, None, None] * rows + np.arange(cols)[None, None, :]).repeat(rows, 1)
-        coll = np.arange(N * rows)
-        states = np.arange(n)
-        end = N * rows
-        r = np.concatenate(
-            [block_rows.ravel(), coll, coll, end + states, end + states, np.full(lay.period, end + n)]
-        )
-        c = np.concatenate(
-            [
-                block_cols.ravel(),
-                np.full(N * rows, lay.period),
-                np.full(N * rows, lay.parameter),
-                states,
-                lay.period - n + states,
-                np.arange(lay.period),
-            ]
-        )
-        self._periodicity = np.concatenate([np.ones(n), -np.ones(n)])
-        self.shape = (lay.size - 1, lay.size)
-        self._plain = csc_pattern(r, c, self.shape)
-        border = np.arange(lay.size)  # [G_u; row^T]: the row's entries last in each column
-        self._bordered = csc_pattern(
-            np.concatenate([r, np.full(lay.size, lay.size - 1)]),
-            np.concatenate([c, border]),
-            (lay.size, lay.size),
-        )
 
     def _arguments(self, u: np.ndarray, data: np.ndarray) -> tuple[np.ndarray, ...]:
         lay = self.layout

@@ -107,7 +107,7 @@ def interval_function(model: Model, ncol: int) -> ca.Function:
     node values and ``B``, ``D`` the scheme's basis values and derivatives (in the interval's own
     variable) there; one per model and ``NCOL``, whatever the mesh, so that the kernels built from it
     are too."""
-    scheme = CollocationScheme(ncol)
+    scheme = scheme_of(ncol)
     n, m = model.n_states, ncol
     Y, T, h = ca.SX.sym("Y", n, m + 1), ca.SX.sym("T"), ca.SX.sym("h")
     p = ca.SX.sym("p", len(model.params))

@@ -34,7 +34,7 @@ import numpy as np
 from ...core import codegen
 from ...model.ode import Model
 from .mesh import Mesh
-from .scheme import CollocationScheme, interval_function, interval_node_indices
+from .scheme import interval_function, interval_node_indices, scheme_of
 
 
 @dataclass(frozen=True)
@@ -132,7 +132,7 @@ class CollocationSystem(LazySymbolic):
         self.model = model
         self.param = param
         self.param_slot = model.check_param(param)
-        self.scheme = CollocationScheme(ncol)
+        self.scheme = scheme_of(ncol)
         self.layout = OrbitLayout(model.n_states, ntst, ncol, len(model.params))
         self.interval = interval_function(model, ncol)
 
@@ -229,7 +229,7 @@ def _defect_kernel(model: Model, ncol: int, generated_c: bool) -> codegen.Mapped
     n = model.n_states
     Y, T, h = ca.SX.sym("Y", n, ncol + 1), ca.SX.sym("T"), ca.SX.sym("h")
     p = ca.SX.sym("p", len(model.params))
-    basis = CollocationScheme(ncol).basis
+    basis = scheme_of(ncol).basis
     z = np.linspace(0.0, 1.0, ncol + 1)
     slopes = ca.mtimes(Y, ca.DM(np.array([[lj.deriv()(x) for lj in basis] for x in z]).T))
     f = model.function.map(ncol + 1)(Y, p)  # the polynomial at its nodes is Y itself
