@@ -56,9 +56,8 @@ from .condensation import IntervalStructure
 from .scheme import interval_function, interval_node_indices
 
 # the bordered Jacobian is factorised by condensation (.condensation) wherever the interval work is
-# compiled: half the time of SuperLU on the whole at every size from a few hundred unknowns (tor at
-# NTST 35 to 400: 0.7 against 1.0 ms up to 1.9 against 5.1 ms), 3 times less at figure 9's 4806;
-# systems of up to DENSE_LIMIT unknowns are factorised dense before either is considered
+# compiled (the Newton step row of `python -m benchmarks` times it); systems of up to DENSE_LIMIT
+# unknowns are factorised dense before it is considered
 KERNELS_KEPT = 16  # interval kernels remembered (models x parameters x NCOL)
 PATTERNS_KEPT = 8  # collocation patterns remembered (mesh sizes: tens of MB each at 18 states)
 
