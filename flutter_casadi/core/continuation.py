@@ -29,6 +29,7 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable, Sequence
+from contextlib import suppress
 from dataclasses import dataclass, field, replace
 
 import casadi as ca
@@ -512,11 +513,10 @@ def _detect(
         on_end = abs(b) <= 1e-12 * (1 + abs(mark.value))  # a mark on a bound: the end point itself
         if a * b < 0 or (on_end and a != 0):
             theta = a / (a - b)
-            try:
-                u = _solve_on_plane(problem, ua + theta * (ub - ua), index, mark.value, settings)
-            except ConvergenceError:  # a user point is a label, not a reason to end the branch
-                continue
-            found.append((theta, Event(mark.label, u, True)))
+            u = _mark_on_branch(problem, [ua + theta * (ub - ua), *((ua, ub) if theta < 0.5 else (ub, ua))],
+                                index, mark.value, settings)  # fmt: skip
+            if u is not None:  # a user point is a label, not a reason to end the branch
+                found.append((theta, Event(mark.label, u, True)))
     last = branch.points.pop()
     for _, event in sorted(found, key=lambda item: item[0]):
         point = problem.point(event.u)
@@ -566,6 +566,18 @@ def _crossed_bound(
         )
         branch.end(reason, f"reached the bound {bound}")
         return True
+    return None
+
+
+def _mark_on_branch(
+    problem: ContinuationProblem, guesses: Sequence[np.ndarray], index: int, value: float, settings: Settings
+) -> np.ndarray | None:
+    """The solution with ``u[index] = value`` from the first of ``guesses`` Newton converges from (the
+    chord's point, then the nearer and the farther of the two points: on a curve that turns sharply
+    between them the chord's point can lie outside Newton's reach), or None."""
+    for guess in guesses:
+        with suppress(ConvergenceError):
+            return _solve_on_plane(problem, guess, index, value, settings)
     return None
 
 
