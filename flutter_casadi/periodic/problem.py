@@ -68,6 +68,9 @@ CROSSING_BRACKET, CROSSING_COSINE = 0.05, 1e-3
 HOM_TOL = 1e-7  # a parameter moving less than this (relative) while the period doubles: HOM
 TAIL_TOL = 100 * HOM_TOL  # past the HOM threshold, detections within this drift are on the tail
 VERTICAL = 1e-9  # a family whose parameter moved less than this (relative) while it grew is vertical
+# a special point located again on a finer mesh whose period moved by more than this (relative) is
+# another point (at a fold the orbit's error is of the order of the square root of the mesh's)
+REFINED_REACH = 0.05
 # collocation systems a problem keeps (the most recently used): the branch's mesh size and the one a
 # location switches to and back from (on_mesh); each holds patterns of its size (25 MB at NTST 80 for
 # 18 states), and a family's adaptations and its special points' refinements meet a dozen sizes
@@ -531,17 +534,27 @@ class PeriodicProblem(ContinuationProblem):
     def special_point(self, event: Event, index: int) -> SpecialPoint:
         """The special point of ``event``; one located again on a finer mesh (``data["refined"]``,
         :meth:`_refined_location`) reports that location's values, with ``error`` the change the
-        refinement made to the parameter and ``data["orbit"]`` its ``(mesh, orbit)`` (where its
+        refinement made to the parameter, ``orbit_error`` the relative change of the orbit's size
+        (:meth:`_orbit_size`) and ``data["orbit"]`` its ``(mesh, orbit)`` (where its
         two-parameter curve starts); ``u`` stays the orbit on the branch's mesh (to restart from)."""
         data = dict(event.data)
         mesh, orbit, error = data.pop("refined", (self.mesh, event.u, None))
+        before = self._orbit_size(event.u)
         with self.on_mesh(mesh):
             params = {**self.params, self.parameters[0]: self.natural(orbit)}
             data = {**self.orbit_data(orbit), **data}
             state = self.layout.profile_of(orbit)[0].copy()
+            after = self._orbit_size(orbit)
         if error is not None:
             data["error"], data["orbit"] = error, (mesh, orbit)
+            data["orbit_error"] = float(np.max(np.abs(after - before) / np.abs(before)))
         return SpecialPoint(event.type, index, params, state, data, event.u.copy())
+
+    def _orbit_size(self, u: np.ndarray) -> np.ndarray:
+        """``[T, r]``: the period of orbit ``u`` (on the current mesh) and the largest of its states'
+        ranges ``max - min``, whose relative change under a refinement is a special point's
+        ``orbit_error`` (at a fold the orbit is less well determined than the parameter)."""
+        return np.array([u[self.layout.period], self.ranges(u).max()])
 
     @contextmanager
     def on_mesh(self, mesh: Mesh) -> Iterator[None]:
@@ -568,8 +581,11 @@ class PeriodicProblem(ContinuationProblem):
         """The special point ``name`` located at ``z`` (its defining system's solution) again on the
         mesh adapted to its orbit with twice the intervals, from ``z`` interpolated there:
         ``(mesh, orbit, |change of the parameter|)``, the change an estimate of the error of the
-        location on the branch's mesh (and a bound on the refined one's); None without ``mesh_tol``
-        or where the refined system does not converge."""
+        location on the branch's mesh (and a bound on the refined one's). Newton starts from ``z``'s
+        eigenfunction interpolated, then from one computed afresh on the finer mesh (near a second
+        close special point of its kind, as at twin folds, the interpolated one can lead Newton to
+        that one); a solution whose period moved by more than :data:`REFINED_REACH` is another
+        point. None without ``mesh_tol`` or where neither start gives the point."""
         x, old = z[: self.layout.size], self.mesh
         refined = self._refined_mesh(x)
         if refined is None:
@@ -581,16 +597,22 @@ class PeriodicProblem(ContinuationProblem):
         with self.on_mesh(mesh):
             guess = self.layout.pack(profile, *tail)
             self.reference = profile.copy()
-            try:
-                z = self.defining_system(name).locate(
-                    guess, mesh, self.model.parameter_vector(self.params), self.reference, aux,
-                    REFINED_ITERATIONS,
-                )  # fmt: skip
-            except ConvergenceError:
-                return None
-            orbit = z[: self.layout.size]
-            change = abs(self.natural(orbit) - self.natural(guess))
-        return mesh, orbit, change
+            params = self.model.parameter_vector(self.params)
+            for start in (aux, None):
+                try:
+                    z = self.defining_system(name).locate(guess, mesh, params, self.reference, start,
+                                                          REFINED_ITERATIONS)  # fmt: skip
+                except ConvergenceError:
+                    continue
+                orbit = z[: self.layout.size]
+                if self._same_orbit(float(guess[self.layout.period]), orbit):
+                    return mesh, orbit, abs(self.natural(orbit) - self.natural(guess))
+        return None
+
+    def _same_orbit(self, period: float, orbit: np.ndarray) -> bool:
+        """Whether ``orbit`` (on the current mesh), located again from one of period ``period``, is
+        within :data:`REFINED_REACH` of it in period."""
+        return bool(abs(orbit[self.layout.period] - period) <= REFINED_REACH * abs(period))
 
     # --- tests and location ------------------------------------------------------------------
     def test_functions(self, point: Point, tangent: np.ndarray) -> dict[str, float]:
@@ -855,11 +877,13 @@ class PeriodicProblem(ContinuationProblem):
     def _refined_crossing(self, x: np.ndarray, ua: np.ndarray, ub: np.ndarray):
         """The BPC at ``x`` located again, between ``ua`` and ``ub`` put on the mesh adapted to ``x``
         with twice the intervals: ``(mesh, orbit, |change of the parameter|)`` as
-        :meth:`_refined_location`, None without ``mesh_tol`` or where it is not found there."""
+        :meth:`_refined_location`, None without ``mesh_tol`` or where it is not found there (nor within
+        the bracket, widened by its length, at the period within :data:`REFINED_REACH`)."""
         refined = self._refined_mesh(x)
         if refined is None:
             return None
-        (mesh, profile), old, lam = refined, self.mesh, self.natural(x)
+        (mesh, profile), old, lam, period = refined, self.mesh, self.natural(x), float(x[self.layout.period])
+        lo, hi = sorted(self.natural(u) for u in (ua, ub))
         with self.on_mesh(mesh):
             self.reference = profile.copy()
             ends = [self._onto_mesh(u, old) for u in (ua, ub)]
@@ -869,10 +893,12 @@ class PeriodicProblem(ContinuationProblem):
             except ConvergenceError:
                 return None
             orbit = self._crossing_between(*ends)
-            if orbit is None:
+            if orbit is None or not self._same_orbit(period, orbit):
                 return None
-            change = abs(self.natural(orbit) - lam)
-        return mesh, orbit, change
+            at = self.natural(orbit)
+            if not lo - (hi - lo) <= at <= hi + (hi - lo):  # the search left the bracket
+                return None
+        return mesh, orbit, abs(at - lam)
 
     # --- starts --------------------------------------------------------------------------------
     @classmethod

@@ -46,7 +46,7 @@ from ..errors import InputError, parsed_file
 from ..model.ode import Model
 
 SUMMARY = "summary.json"
-_SPECIAL_SCALARS = ("omega", "period", "stable", "located", "residual", "error")
+_SPECIAL_SCALARS = ("omega", "period", "stable", "located", "residual", "error", "orbit_error")
 _SPECIAL_PER_STATE = ("max", "min")
 _SPECIAL_SPECTRA = ("eigenvalues", "multipliers")
 

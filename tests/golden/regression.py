@@ -10,6 +10,9 @@ multipliers; not the kind of a simulated motion, which a reduced run has often n
 are grouped by analysis and branch kind, each group with its count of branches. A value matches when
 ``|new - golden| <= abs + rel |golden|``. Points are matched by type and nearest values, never by
 order; what differs is reported in one message: a changed count, a missing, extra or moved point.
+A point located again on a finer mesh has its parameters to twice the change that made and its
+orbit's values (``period``, ``amplitude``, ...) to ``orbit_rel``, twice the relative change of its
+orbit; a tolerance's ``ignore`` lists values not compared (a collapsing family's end amplitude).
 The summary's ``commit`` and everything else not reduced to a point are ignored.
 """
 
@@ -35,6 +38,7 @@ REDUCED = HERE / "reduced.toml"
 GOLDENS = HERE / "goldens"
 REFRESH = "python tests/golden/refresh.py"
 CYCLES = ("periodic", "LPC", "PD", "NS", "HOM")  # branch kinds whose points are orbits
+ORBIT_VALUES = ("period", "omega", "amplitude", "norm")  # a point's values that are not parameters
 
 Point = dict[str, Any]
 Groups = dict[str, dict[str, Any]]  # "analysis/kind" -> {"branches": n, "points": [Point]}
@@ -80,11 +84,16 @@ def golden_of(name: str, summary: Mapping[str, Any], out_dir: Path) -> dict[str,
         for point in record["points"]:
             tol = tolerance(name, group, point["type"])
             point["why"] = tol.pop("why", "")
-            error = point.pop("error", None)
+            for key in tol.pop("ignore", ()):
+                point["values"].pop(key, None)
+            error, orbit_error = point.pop("error", None), point.pop("orbit_error", None)
             if error:  # located again on a finer mesh: the parameter is accurate to that change
                 tol["abs"] = max(tol.get("abs", 0.0), 2 * abs(error))
                 point["why"] += f"; abs at least twice the refinement's change {abs(error):.1e}"
             point["tol"] = {"rel": tol.get("rel", 0.0), "abs": tol.get("abs", 0.0)}
+            if orbit_error:  # and its orbit to the relative change of its period and size
+                point["tol"]["orbit_rel"] = max(point["tol"]["rel"], 2 * orbit_error)
+                point["why"] += f"; its orbit's values to twice its relative change {orbit_error:.1e}"
     return {
         "problem": name,
         "reduced": reductions()[name].get("analysis", {}),
@@ -128,8 +137,9 @@ def _special(branch: Mapping[str, Any], sp: Mapping[str, Any]) -> Point:
     elif sp.get("state"):
         values["norm"] = float(np.linalg.norm(np.nan_to_num(np.array(sp["state"], dtype=float))))
     point = {"type": sp["type"], "values": _values(**values)}
-    if sp.get("error"):
-        point["error"] = float(sp["error"])
+    for key in ("error", "orbit_error"):
+        if sp.get(key):
+            point[key] = float(sp[key])
     return point
 
 
@@ -222,10 +232,16 @@ def _distance(golden: Point, new: Point) -> float:
     for key, g in golden["values"].items():
         if key not in new["values"]:
             return math.inf
-        allowed = tol["abs"] + tol["rel"] * abs(g)
+        allowed = _allowed(tol, key, g)
         diff = abs(new["values"][key] - g)
         worst = max(worst, diff / allowed if allowed > 0 else (0.0 if diff == 0 else math.inf))
     return worst
+
+
+def _allowed(tol: Mapping[str, float], key: str, g: float) -> float:
+    """``abs + rel |g|``, with ``orbit_rel`` for the orbit's values where the point has it."""
+    rel = tol.get("orbit_rel", tol["rel"]) if key in ORBIT_VALUES else tol["rel"]
+    return tol["abs"] + rel * abs(g)
 
 
 def _show(values: Mapping[str, float]) -> str:
@@ -282,8 +298,8 @@ def _moved(golden: Point, new: Point) -> str:
         v = new["values"].get(key)
         if v is None:
             parts.append(f"{key} {g:.10g} -> absent")
-        elif abs(v - g) > tol["abs"] + tol["rel"] * abs(g):
-            parts.append(f"{key} {g:.10g} -> {v:.10g} (tol {tol['abs'] + tol['rel'] * abs(g):.2g})")
+        elif abs(v - g) > _allowed(tol, key, g):
+            parts.append(f"{key} {g:.10g} -> {v:.10g} (tol {_allowed(tol, key, g):.2g})")
     return ", ".join(parts)
 
 
