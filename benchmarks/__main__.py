@@ -35,8 +35,10 @@ def machine() -> dict[str, str]:
     commit = subprocess.run(
         [*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True
     ).stdout.strip()
-    dirty = subprocess.run(
-        [*git, "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True
+    dirty = subprocess.run(  # results/ does not count: a run writes its tables there
+        [*git, "status", "--porcelain", "--untracked-files=no", "--", ".", ":!results"],
+        capture_output=True,
+        text=True,
     )
     changed = len(dirty.stdout.splitlines())
     return {
