@@ -15,7 +15,9 @@ them, located by their defining systems, as points of the branch, so an interval
 fold or Hopf value, not at a step. The outer (nonlinear) boundary is the inner end of the safe
 interval that reaches the end of the diagram's range where the equilibrium is stable (the top for
 the flutter models): beyond it every state settles on the equilibrium; the linear boundary is the
-inner end of the stable-equilibrium interval reaching that end. The region of a
+inner end of the stable-equilibrium interval reaching that end. Where no stable interval reaches
+either end (a stable window between two Hopf points, as on the gimballed model's main branches), the
+upper end of the last stable interval stands for the range's. The region of a
 slice is the list of intervals of U, each with the largest amplitude of the stable cycles in it.
 
 :func:`unsafe_region` computes the diagrams over the values (a bar on a terminal, a signal keeping
@@ -232,6 +234,8 @@ def region_slice(branches: Sequence[Branch], param: str, value: float, amplitude
     xs = [p.values[param] for b in equilibria for p in b.points]
     ends = [max(xs), min(xs)] if xs else []
     end = next((x for x in ends if any(_touches(i, x) for i in E)), math.nan)  # the stable side's end
+    if math.isnan(end) and E:  # no stable run reaches the range: a window between two Hopf points
+        end = E[-1][1]
     safe = [i for i in difference(E, C) if _touches(i, end)]
     stable = [i for i in E if _touches(i, end)]
 

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from support import DATA, MODELS
 
+from flutter_casadi.core.branch import Branch, Point, SpecialPoint
 from flutter_casadi.model.library import load_model
 from flutter_casadi.simulation.integrate import simulate
 from flutter_casadi.studies.run import run_problem
-from flutter_casadi.studies.unsafe import difference, intersection, union
+from flutter_casadi.studies.unsafe import difference, intersection, region_slice, union
 
 BETAS = [0.3, 0.45, 0.6, 0.75, 0.9]
 BAUTIN = DATA / "bautin_unsafe.toml"
@@ -25,6 +26,27 @@ def test_interval_algebra():
     assert intersection([(0, 2), (3, 5)], [(1, 4)]) == [(1, 2), (3, 4)]
     assert difference([(0, 5)], [(1, 2), (4, 6)]) == [(0, 1), (2, 4)]
     assert intersection([(0, 1)], [(1, 2)]) == []
+
+
+def synthetic(kind: str, xs: list[float], stable: list[bool], special: dict[int, str], size: float = 0.0):
+    """A branch in ``p`` with the given points' stability and special points (index -> type)."""
+    values = [{"p": x, "max_y": size, "min_y": -size} for x in xs]
+    points = [Point(np.zeros(1), v, s, np.zeros(0)) for v, s in zip(values, stable, strict=True)]
+    marks = [SpecialPoint(t, k, {"p": xs[k]}, np.zeros(1)) for k, t in special.items()]
+    return Branch(kind, ["p"], {}, ["y"], points, marks)
+
+
+def test_a_stable_window_between_two_hopf_points_has_its_outer_boundary():
+    """Equilibria stable on [1, 5] only (Hopf points at both ends, unstable to the range's ends 0 and
+    10), a stable cycle on [1.2, 3] ending at a fold: unsafe [1.2, 3]; the window's upper end stands
+    for the range's, so the outer boundary is 3 (safe beyond it up to 5) and the linear one 1."""
+    xs = [0.0, 1.0, 2.0, 4.0, 5.0, 10.0]
+    eq = synthetic("equilibrium", xs, [False, None, True, True, None, False], {1: "HB", 4: "HB"})
+    cycle = synthetic("periodic", [1.2, 2.0, 3.0, 2.5], [True, True, None, False], {2: "LPC"}, 0.5)
+    s = region_slice([eq, cycle], "p", 0.4, "y")
+    assert s.intervals == [(1.2, 3.0)] and s.amplitudes == [0.5]
+    assert s.equilibria == [(1.0, 5.0)] and s.end == 5.0
+    assert (s.outer, s.linear) == (3.0, 1.0)
 
 
 def marked(curve, param: str, second: str) -> dict[float, float]:
