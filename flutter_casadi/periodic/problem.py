@@ -649,7 +649,8 @@ class PeriodicProblem(ContinuationProblem):
         family can be several close folds, the chord's start between them). Where Newton stops at a
         singular solution (its residual converged, its step not shrinking), only the secant search's
         start is tried after the chord's; an LPC no start locates is kept, unlocated, at the test's
-        zero on the branch where the secant search found one (else between its points). NS is
+        zero on the branch where the secant search found one (else between its points), and so is
+        an NS where a complex pair of multipliers crossed the unit circle between the points. NS is
         rejected without a complex pair near the unit circle (a real pair with ``mu_i mu_j = 1`` is
         a neutral saddle), and where its system converges to ``theta = 0`` or ``pi`` (the
         eigenfunction of the trivial multiplier solves it with ``theta = 0`` on every orbit), or
@@ -710,9 +711,11 @@ class PeriodicProblem(ContinuationProblem):
                 event.data["started_from"] = how
                 return event
             failures.append(f"from the {how}: {why}")
-        if name == "LPC" and between is not None and not self._shrunk(between, ua, ub):
-            # the tangent's parameter component changed sign: a fold whatever its system does (on a
-            # canard its defining system is as ill-conditioned as the orbit's e^T sensitivity)
+        crossed = name == "LPC" or (name == "NS" and _pair_crossed(before.spectrum, after.spectrum))
+        if crossed and between is not None and not self._shrunk(between, ua, ub):
+            # LPC: the tangent's parameter component changed sign, a fold whatever its system does (on
+            # a canard its defining system is as ill-conditioned as the orbit's e^T sensitivity); NS:
+            # a complex pair of multipliers crossed the unit circle, a torus whatever its system does
             at = (
                 "the zero of its test on the branch"
                 if on_branch is not None
@@ -1005,6 +1008,17 @@ def _signed_mean(factors: np.ndarray, log_moduli: np.ndarray | None = None) -> f
     if np.any(np.isneginf(log_moduli)):
         return 0.0
     return float(np.sign(np.real(np.prod(factors))) * np.exp(min(np.mean(log_moduli), 700.0)))
+
+
+def _pair_crossed(before: np.ndarray, after: np.ndarray) -> bool:
+    """Whether the number of complex multipliers outside the unit circle (the trivial one left out)
+    differs by two between two orbits' spectra: a pair crossed it, a torus bifurcation between them."""
+
+    def outside(mu: np.ndarray) -> int:
+        mu = np.delete(mu, trivial_index(mu))
+        return int(np.sum((mu.imag != 0) & (np.abs(mu) > 1.0)))
+
+    return abs(outside(before) - outside(after)) == 2
 
 
 def _pair_products(mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

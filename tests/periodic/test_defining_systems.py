@@ -227,3 +227,15 @@ def test_study_curves_hand_period_doublings_to_their_curves(flip_branch):
         flip_branch.special.index(flip_branch.special_of("PD")[0]),
     )
     assert np.max(np.abs(curve.column("nu") - A * curve.column("mu"))) < 1e-8
+
+
+def test_a_pair_crossing_the_unit_circle_is_told_from_real_multipliers_and_the_trivial_one():
+    """A torus kept unlocated needs a complex pair to have crossed |mu| = 1 between the two orbits
+    (the trivial multiplier 1 and real multipliers crossing do not count)."""
+    from flutter_casadi.periodic.problem import _pair_crossed
+
+    inside = np.array([1.0, 0.97 * np.exp(0.3j), 0.97 * np.exp(-0.3j), 0.5])
+    outside = np.array([1.0, 1.02 * np.exp(0.3j), 1.02 * np.exp(-0.3j), 0.5])
+    real_out = np.array([1.0, 0.97 * np.exp(0.3j), 0.97 * np.exp(-0.3j), 1.5])
+    assert _pair_crossed(inside, outside) and _pair_crossed(outside, inside)
+    assert not _pair_crossed(inside, real_out) and not _pair_crossed(outside, outside)
