@@ -105,8 +105,15 @@ def test_fig09_full_resolution(tmp_path):
 def test_fig19_hb0_curves_are_the_linear_boundary_over_the_deadband_slope(tmp_path):
     """On the zero branch the freeplay model is the linear one with K_p scaled by
     sigma(e/d) = (2/pi)(atan r - r/(1 + r^2)): each HB0 curve times sigma is the linear Hopf boundary,
-    K_p = 0.39745 at K_q2 = 0.4 (omega 0.42146/rev) and 0.40543 at K_q2 = 1.0 (gimballed-model.md)."""
-    summary = run("fig19", tmp_path, ("n = [100, 70]", "n = [5, 5]"))
+    K_p = 0.39745 at K_q2 = 0.4 (omega 0.42146/rev) and 0.40543 at K_q2 = 1.0 (gimballed-model.md).
+    And the unsafe regions at K_q2 = 0.4 (the diagrams' families a few steps each) lie above the main
+    branch's Hopf point, the linear boundary."""
+    reduced = ("n = [100, 70]", "n = [5, 5]"), ("max_steps = 150", "max_steps = 8")
+    summary = run("fig19", tmp_path, *reduced, ("values = [0.3, 0.4, 0.7, 1.2]", "values = [0.4]"))
+    for a in (a for a in summary["analyses"] if a["kind"] == "unsafe"):  # the diagrams' own K_q2
+        (s,) = a["slices"]  # a stable bowtie beside the main branch, stable above its Hopf point
+        assert s["linear"] == pytest.approx(0.3975, abs=2e-4) and s["intervals"]
+        assert all(s["linear"] < lo < hi for lo, hi in s["intervals"])
     curves = [b for b in summary["branches"] if b["kind"] == "HB"]
     assert len(curves) == 3
     for b in curves:
