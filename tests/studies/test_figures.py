@@ -172,6 +172,7 @@ REST = {  # name: a line replaced (fig15: NTST 30, not 80, ten minutes: its full
     "fig16": None,
     "fig17": None,
     "unsafe_sharpness": ("values = [0.17, 0.19, 0.21, 0.25]", "values = [0.19, 0.21]"),
+    "unsafe_sharpness_gimballed": ("values = [0.4, 1.0]", "values = [0.4]"),
 }
 QUICK_REST = {"fig16"}  # seconds; the others take minutes
 
