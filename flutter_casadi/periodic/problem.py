@@ -69,7 +69,8 @@ HOM_TOL = 1e-7  # a parameter moving less than this (relative) while the period 
 TAIL_TOL = 100 * HOM_TOL  # past the HOM threshold, detections within this drift are on the tail
 VERTICAL = 1e-9  # a family whose parameter moved less than this (relative) while it grew is vertical
 # a special point located again on a finer mesh whose period moved by more than this (relative) is
-# another point (at a fold the orbit's error is of the order of the square root of the mesh's)
+# another point (at a fold the orbit moves much more than the parameter under a refinement: 5e-3 was
+# seen where the fold's parameter moved 1e-5)
 REFINED_REACH = 0.05
 # collocation systems a problem keeps (the most recently used): the branch's mesh size and the one a
 # location switches to and back from (on_mesh); each holds patterns of its size (25 MB at NTST 80 for
