@@ -28,6 +28,15 @@ def _system_and_point(model_name: str, param: str, ntst: int, ncol: int, seed: i
     return system, u, data, rng
 
 
+def assert_solves_as_dense(solve, dense: np.ndarray, rng, rtol: float = 1e-8) -> np.ndarray:
+    """``solve(b)`` for a random ``b`` equals the dense solution (``atol`` a tenth of ``rtol`` times
+    its largest entry); returns ``b``."""
+    b = rng.standard_normal(dense.shape[0])
+    expected = np.linalg.solve(dense, b)
+    np.testing.assert_allclose(solve(b), expected, rtol=rtol, atol=0.1 * rtol * np.abs(expected).max())
+    return b
+
+
 @needs_library
 @pytest.mark.parametrize(
     ("model_name", "param", "ntst", "ncol"),
@@ -43,15 +52,13 @@ def test_condensed_solve_and_sign_equal_a_dense_factorisation(model_name, param,
         lu = J.structured_lu({})
         assert isinstance(lu, condensation.CondensedLU)
         dense = J.toarray()
-        b = rng.standard_normal(u.size)
-        expected = np.linalg.solve(dense, b)
-        np.testing.assert_allclose(lu.solve(b), expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max())
+        b = assert_solves_as_dense(lu.solve, dense, rng)
         sign, log_abs = np.linalg.slogdet(dense)
         assert lu.sign() == sign == sparse.determinant_sign(J)
         assert sparse.log_determinant(J) == pytest.approx((sign, log_abs), rel=1e-10, abs=1e-10)
         solve, with_sign = sparse.factorize(J, with_sign=True)
         assert with_sign == sign
-        np.testing.assert_allclose(solve(b), expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max())
+        assert_solves_as_dense(solve, dense, rng)
         signs.add(sign)
     two = np.column_stack([b, 2 * b])
     np.testing.assert_allclose(lu.solve(two)[:, 1], 2 * lu.solve(b), rtol=1e-12)
@@ -90,9 +97,7 @@ def test_the_block_elimination_solves_the_reduced_system_with_its_determinant(N,
         A[N * nb, 0] == boundary[0, 0] and A[N * nb, N * nb] == boundary[0, nb] and A[0, nb] == red[0, 0, nb]
     )
     lu = condensation.BlockLU.factorize(N, nb, ns, red, boundary, dense)
-    b = rng.standard_normal(R)
-    expected = np.linalg.solve(A, b)
-    np.testing.assert_allclose(lu.solve(b), expected, rtol=1e-9, atol=1e-10 * np.abs(expected).max())
+    assert_solves_as_dense(lu.solve, A, rng, rtol=1e-9)
     sign, log_abs = np.linalg.slogdet(A)
     assert (lu.sign(), lu.log_abs()) == pytest.approx((sign, log_abs), rel=1e-10)
 
@@ -126,9 +131,7 @@ def test_the_defining_systems_are_condensed_to_a_dense_factorisations_solution(k
     J = system.H_u(u, np.concatenate([data, rng.standard_normal(system.reference_size)]))
     lu = J.structured_lu({})
     dense = J.toarray()
-    b = rng.standard_normal(u.size)
-    expected = np.linalg.solve(dense, b)
-    np.testing.assert_allclose(lu.solve(b), expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max())
+    assert_solves_as_dense(lu.solve, dense, rng)
     sign, log_abs = np.linalg.slogdet(dense)
     assert (lu.sign(), lu.log_abs()) == pytest.approx((sign, log_abs), rel=1e-9)
 
@@ -154,8 +157,4 @@ def test_a_curves_bordered_system_is_condensed_to_a_dense_factorisations_solutio
     J = system.numeric.bordered_jacobian(u, data, row)
     stacked = sparse.with_row(system.H_u(u, data), row).toarray()
     np.testing.assert_array_equal(J.toarray(), stacked)
-    b = rng.standard_normal(u.size)
-    expected = np.linalg.solve(stacked, b)
-    np.testing.assert_allclose(
-        J.structured_lu({}).solve(b), expected, rtol=1e-8, atol=1e-9 * np.abs(expected).max()
-    )
+    assert_solves_as_dense(J.structured_lu({}).solve, stacked, rng)
