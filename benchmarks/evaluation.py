@@ -79,7 +79,7 @@ def numpy_jacobian(p: dict, y: np.ndarray) -> np.ndarray:
     return J
 
 
-FLOOR_FLAGS = ("-O3",)  # as MappedKernel's libraries are compiled
+FLOOR_FLAGS = ("-O3", *codegen.FLAGS)  # as MappedKernel's libraries are compiled
 
 
 def _floor_library(directory: Path) -> ctypes.CDLL:

@@ -107,14 +107,20 @@ def c_source(functions: list[ca.Function], file_name: str) -> str:
     return generator.dump()
 
 
+FLAGS = ("-ffp-contract=off", "-fno-semantic-interposition")  # every library's, beside its -O level
+
+
 def _build(source: str, name: str, cc: str, level: str = "-O2") -> Path:
     """Compile ``source`` into the content-addressed cache (atomically); return the library path.
 
     ``level`` is the optimisation of sources up to :data:`O2_LIMIT` characters (larger ones: ``-O1``).
     No ``-march=native`` or fast-math: the library computes what CasADi's VM does, bitwise (no fused
-    multiply-adds), and a cache shared between machines stays valid.
+    multiply-adds: ``-ffp-contract=off``), and a cache shared between machines stays valid.
+    ``-fno-semantic-interposition`` lets the compiler inline CasADi's exported helpers
+    (``casadi_sq`` and the like), which a shared library otherwise calls through its PLT.
     """
-    flags = [level if len(source) <= O2_LIMIT else "-O1", "-shared", "-fPIC"]
+    optimisation = level if len(source) <= O2_LIMIT else "-O1"
+    flags = [optimisation, *FLAGS, "-shared", "-fPIC"]
     key = hashlib.sha256("\0".join([source, *flags, ca.__version__]).encode()).hexdigest()[:24]
     directory = cache_dir() / key
     library = directory / f"{name}.so"
@@ -266,6 +272,7 @@ class MappedKernel:
         per_point = [i for i, k in enumerate(self._sizes_in) if i not in self.shared and k]
         self._first = per_point[0] if per_point else -1  # the input that tells the number of points
         self._out_per_point = sum(rows * cols for rows, cols in self._shapes_out)
+        self._addresses = ctypes.c_void_p * max(len(self._sizes_in), 1)  # the C loop's ``in``
         self._library = self._compile()
         self.compiled = self._library is not None
 
@@ -330,7 +337,7 @@ class MappedKernel:
             return None
         library = ctypes.CDLL(str(path))
         loop = getattr(library, f"{name}_map")
-        loop.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_long]  # addresses as ints: no conversions
+        loop.argtypes = [self._addresses, ctypes.c_void_p, ctypes.c_long]  # addresses as ints: no conversions
         loop.restype = ctypes.c_int
         return library, loop
 
@@ -361,8 +368,7 @@ class MappedKernel:
             shapes = [None if cols * n == 1 else (rows, cols * n) for rows, cols in self._shapes_out]
             views = self._views[n] = list(zip(offsets[:-1], offsets[1:], shapes, strict=True))
         block = np.empty(max(self._out_per_point * n, 1))  # every output in one allocation
-        addresses = np.fromiter(map(_address, arrays), np.uintp, len(arrays))
-        if self._library[1](_address(addresses), _address(block), n):
+        if self._library[1](self._addresses(*map(_address, arrays)), _address(block), n):
             raise RuntimeError(f"{self.name}: evaluation failed")
         return tuple(
             block[a:b] if shape is None else block[a:b].reshape(shape, order="F") for a, b, shape in views
