@@ -137,7 +137,7 @@ def test_fig14_unsafe_region_curves(tmp_path):
     linear Hopf value 0.3182342685, the folds F1' and F2', the homoclinic orbit); the region there
     runs from the bowtie's first stable fold beside the Hopf point to F1'."""
     values = "values = [0.17, 0.18, 0.19, 0.2, 0.21, 0.22]"
-    short = [(f"max_steps = {n},", "max_steps = 15,") for n in (200, 600)]
+    short = [(f"max_steps = {n},", "max_steps = 15,") for n in (200, 600, 2500)]
     summary = run("fig14", tmp_path, *short, (values, "values = [0.2]"))
     (unsafe,) = [a for a in summary["analyses"] if a["kind"] == "unsafe"]
     (s,) = unsafe["slices"]
