@@ -39,7 +39,7 @@ import scipy.sparse as sp
 
 from ..core.evaluation import Evaluator
 from ..core.newton import newton
-from ..core.scales import natural_expression
+from ..core.scales import natural_expression, to_natural
 from ..core.sparse import solve_sparse, unit
 from ..errors import ConvergenceError, InputError
 from ..model.ode import Model
@@ -212,8 +212,12 @@ class CycleBifurcationSystem(LazySymbolic):
         Floquet eigenfunction of the multiplier -1, or of the complex multiplier nearest the unit
         circle (``theta`` its angle in ``(0, pi)``); BPC: the left null vector of ``[G_x; t^T]``.
         Raises :class:`ConvergenceError` for NS without a complex multiplier (a neutral saddle).
+        ``x``'s parameter is on the system's scale; the orbit's collocation is evaluated at its natural
+        value (on a log scale ``q = log10 p``, not ``p = q``).
         """
         lay = self.layout
+        x = x.copy()
+        x[lay.parameter] = to_natural(float(x[lay.parameter]), self.scales[0])
         J = self.collocation.numeric.jacobian(x, data)[0]
         rng = np.random.default_rng(0)
         if self.kind == "LPC":

@@ -239,3 +239,25 @@ def test_a_pair_crossing_the_unit_circle_is_told_from_real_multipliers_and_the_t
     real_out = np.array([1.0, 0.97 * np.exp(0.3j), 0.97 * np.exp(-0.3j), 1.5])
     assert _pair_crossed(inside, outside) and _pair_crossed(outside, inside)
     assert not _pair_crossed(inside, real_out) and not _pair_crossed(outside, outside)
+
+
+@pytest.mark.parametrize("kind", ["LPC", "NS"])
+def test_eigenfunction_guess_does_not_depend_on_the_parameters_scale(kind):
+    """On a log scale the orbit's parameter is ``q = log10 nu``: the eigenfunction guess is that of the
+    orbit at ``nu`` (as on the linear scale), not at ``nu = q`` (which gave the gimballed model's
+    torus systems a wrong start); for NS its angle is the exact ``om2 T``."""
+    model, w, nu = torus_model(), W0 + 1.0, 0.4
+    t = np.linspace(0.0, 2 * np.pi / w, 100)
+    y = np.c_[np.cos(w * t), np.sin(w * t), 0 * t, 0 * t]
+    problem = PeriodicProblem.from_orbit(model, {"nu": nu}, "nu", t, y, ntst=20, adaptations=0)
+    x, k = problem.start, problem.parameter_index
+    on_log = x.copy()
+    on_log[k] = np.log10(x[k])
+    guesses = []
+    for scale, orbit in (("linear", x), ("log", on_log)):
+        system = CycleBifurcationSystem(model, kind, ["nu"], [scale], 20, 4)
+        data = system.layout.pack_data(problem.mesh, model.parameter_vector({"nu": nu}), problem.reference)
+        guesses.append(system.initial_aux(orbit, data))
+    np.testing.assert_allclose(guesses[1], guesses[0], atol=1e-9)
+    if kind == "NS":
+        assert guesses[1][-1] == pytest.approx(OM2 * 2 * np.pi / w, abs=1e-6)
