@@ -518,12 +518,29 @@ def _detect(
             if u is not None:  # a user point is a label, not a reason to end the branch
                 found.append((theta, Event(mark.label, u, True)))
     last = branch.points.pop()
-    for _, event in sorted(found, key=lambda item: item[0]):
+    order = [(_along(problem, event.u, ua, ub, theta), event) for theta, event in found]
+    for fraction, event in sorted(order, key=lambda item: item[0]):
         point = problem.point(event.u)
-        point.arclength = before.s + (after.s - before.s) * 0.5
+        point.arclength = before.s + (after.s - before.s) * min(max(fraction, 0.0), 1.0)
         branch.points.append(point)
         branch.special.append(_special(problem, event, branch.n_points - 1, branch))
     branch.points.append(last)
+
+
+def _along(
+    problem: ContinuationProblem, u: np.ndarray, ua: np.ndarray, ub: np.ndarray, theta: float
+) -> float:
+    """Where the located point ``u`` lies between ``ua`` and ``ub``: its projection on the chord in the
+    problem's weights, ``<W c, u - ua> / <W c, c>`` with ``c = ub - ua`` (``theta``, the test's own
+    interpolation, where ``u`` is on another discretisation). Two events in one step are put on the
+    branch in this order: their tests' interpolations can disagree with where they were located (a
+    torus point just before a sharp fold of cycles)."""
+    c = ub - ua
+    w = problem.weights()
+    if u.shape != c.shape or w.shape != c.shape:
+        return theta
+    norm = float(np.dot(w * c, c))
+    return float(np.dot(w * c, u - ua)) / norm if norm > 0 else theta
 
 
 def _crossed_bound(

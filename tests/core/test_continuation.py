@@ -148,3 +148,16 @@ def test_a_corrector_that_jumps_far_from_the_predictor_is_rejected():
         problem, state, 0.01, w, Settings(corrector="newton", newton_max_iter=12, max_correction=np.inf)
     )
     assert far[0] < -1.0 and abs(far[0] ** 3 - far[0] - far[1]) < 1e-10
+
+
+def test_events_of_one_step_are_placed_where_they_were_located():
+    """Two special points detected in one step go onto the branch in the order of their located points
+    along the chord, not of their tests' interpolations (which can disagree: a torus point just before
+    a sharp fold of cycles); a point on another discretisation keeps its test's fraction."""
+    from flutter_casadi.core.continuation import _along
+
+    problem = circle_problem()
+    ua, ub = np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])
+    located = ua + 0.8 * (ub - ua) + np.array([0.1, 0.0, 0.1])  # off the chord, projected at 0.8 + 0
+    assert _along(problem, located, ua, ub, 0.1) == pytest.approx(0.8)
+    assert _along(problem, np.zeros(5), ua, ub, 0.1) == 0.1
