@@ -23,7 +23,7 @@ import numpy as np
 
 SPECIAL_TYPES = (
     "EP", "LP", "BP", "HB", "UZ", "LPC", "PD", "NS", "BPC", "HOM", "GR",
-    "BT", "CP", "GH", "ZH", "HH", "R1", "R2", "R3", "R4",
+    "BT", "CP", "GH", "ZH", "HH", "R1", "R2", "R3", "R4", "LPNS",
 )  # fmt: skip
 
 

@@ -16,7 +16,10 @@ curve that is a generalised-Hopf point, GH, extrapolated to zero amplitude. On N
 resonances are the zeros of the tests of
 :func:`~flutter_casadi.periodic.defining_systems.resonance_angles`, labelled R1 .. R4 (1:1 .. 1:4,
 ``k = cos theta`` through 1, -1, -1/2, 0), located by the engine's secant search; their absence
-is stated in ``branch.notes`` with the range of ``k`` covered.
+is stated in ``branch.notes`` with the range of ``k`` covered. On LPC and NS curves alike the
+fold-torus points LPNS (multipliers 1, 1 and ``exp(+-i theta)``: there the two curves touch, and the
+one that bounds a stable cycle changes) are the zeros of
+:func:`~flutter_casadi.periodic.defining_systems.fold_torus_test`, located by the same search.
 """
 
 from __future__ import annotations
@@ -46,7 +49,14 @@ from .collocation.mesh import (
     mesh_error,
     shifted,
 )
-from .defining_systems import CycleBifurcationSystem, defining_system, folded_angle, resonance_angles
+from .defining_systems import (
+    CycleBifurcationSystem,
+    defining_system,
+    fold_torus_test,
+    folded_angle,
+    resonance_angles,
+    torus_pair,
+)
 from .homoclinic import FixedPeriodProblem, homoclinic_curve
 
 CURVE_KINDS = ("LPC", "PD", "NS")
@@ -77,7 +87,7 @@ class CycleBifurcationCurve(ContinuationProblem):
         if len(free) != 2 or free[0] == free[1]:
             raise InputError(f"a two-parameter curve needs two different parameters, got {list(free)}")
         self.kind = kind
-        self.test_names = tuple(RESONANCES) if kind == "NS" else ("CP",) if kind == "LPC" else ()
+        self.test_names = {"NS": (*RESONANCES, "LPNS"), "LPC": ("CP", "LPNS")}.get(kind, ())
         self.model, self.scales = model, list(scales)
         self.params = model.parameter_dict(model.parameter_vector(params))
         for name, scale in zip(free, scales, strict=True):
@@ -287,14 +297,14 @@ class CycleBifurcationCurve(ContinuationProblem):
 
     def point(self, u: np.ndarray) -> Point:
         lay, q = self.layout, self.natural(u)
-        x, data = self._orbit(u)
         hi, lo = self.mesh.extrema(lay.profile_of(u))
-        values = {self.parameters[0]: float(q[0]), self.parameters[1]: float(q[1]), "period": float(x[-2])}
+        period = float(u[lay.parameter - 1])
+        values = {self.parameters[0]: float(q[0]), self.parameters[1]: float(q[1]), "period": period}
         for name, a, b in zip(self.state_names, hi, lo, strict=True):
             values[f"max_{name}"], values[f"min_{name}"] = float(a), float(b)
         if self.kind == "NS":
             values["angle"] = self.angle(u)
-        mu = floquet_multipliers(self.system.jacobian_blocks(x, data), lay.n_states)
+        mu = self._multipliers(u)
         near = np.sort(np.abs(mu - self.critical_multiplier(u)))
         info = {
             # at a fold of cycles 1 is a double multiplier (the trivial one and the critical one)
@@ -305,13 +315,24 @@ class CycleBifurcationCurve(ContinuationProblem):
         }
         return Point(u=np.array(u, float), values=values, spectrum=mu, info=info)
 
+    def _multipliers(self, u: np.ndarray) -> np.ndarray:
+        """The Floquet multipliers of the orbit at ``u``."""
+        return floquet_multipliers(self.system.jacobian_blocks(*self._orbit(u)), self.layout.n_states)
+
+    def _fold_torus(self, u: np.ndarray, multipliers: np.ndarray | None = None) -> float:
+        """The LPNS test at ``u`` (:func:`~flutter_casadi.periodic.defining_systems.fold_torus_test`)."""
+        mu = self._multipliers(u) if multipliers is None else multipliers
+        return fold_torus_test(self.kind, mu, self._theta(u) if self.kind == "NS" else 0.0)
+
     def test_functions(self, point: Point, tangent: np.ndarray) -> dict[str, float]:
         """NS: the resonance angles; LPC: the tangent's ``q1`` component ``CP`` (it vanishes where the
-        curve turns in ``q1``; at a cusp of cycles its ``q2`` component, ``CP_q2``, with it)."""
+        curve turns in ``q1``; at a cusp of cycles its ``q2`` component, ``CP_q2``, with it); both: the
+        fold-torus test ``LPNS``."""
+        tests = {"LPNS": self._fold_torus(point.u, point.spectrum)} if self.kind in ("LPC", "NS") else {}
         if self.kind == "LPC":
             i = self.parameter_index
-            return {"CP": float(tangent[i]), "CP_q2": float(tangent[i + 1])}
-        return resonance_angles(self._theta(point.u)) if self.kind == "NS" else {}
+            return {"CP": float(tangent[i]), "CP_q2": float(tangent[i + 1]), **tests}
+        return {**resonance_angles(self._theta(point.u)), **tests} if self.kind == "NS" else {}
 
     def _theta(self, u: np.ndarray) -> float:
         """``theta`` as continued (not folded: R1 and R2 are where it passes 0 and pi)."""
@@ -322,6 +343,8 @@ class CycleBifurcationCurve(ContinuationProblem):
         its test (a function of ``theta`` alone); on an LPC curve a cusp of cycles (:meth:`_cusp`)."""
         if name == "CP":
             return self._cusp(before, after, tangent, guess)
+        if name == "LPNS":
+            return self._fold_torus_point(before, after)
         ua, ub = self.on_current(before), self.on_current(after)
         found = locate_on_branch(self, lambda u: resonance_angles(self._theta(u))[name], ua, ub)
         if found is None:
@@ -342,6 +365,28 @@ class CycleBifurcationCurve(ContinuationProblem):
         except ConvergenceError:
             u = guess
         return Event("CP", u, False, {"cusp": "of cycles: the fold curve turns back in both parameters"})
+
+    def _fold_torus_point(self, before: Point, after: Point) -> Event | None:
+        """A fold-torus point LPNS (multipliers 1, 1 and ``exp(+-i theta)``), where the LPC and NS
+        curves touch: the zero of the LPNS test by the engine's secant search. On an LPC curve a zero
+        without a complex pair on the unit circle is a neutral saddle (a real pair ``m, 1/m``), no
+        bifurcation: None; on an NS curve one where no multiplier besides the trivial one is near 1
+        (the test's choice of multipliers jumped), None too."""
+        found = locate_on_branch(self, self._fold_torus, self.on_current(before), self.on_current(after))
+        if found is None:
+            return None
+        u, located = found
+        mu = self._multipliers(u)
+        if self.kind == "LPC":
+            pair = torus_pair(mu)
+            if pair is None:
+                return None
+            data = {"angle": float(np.angle(pair)), "k": float(pair.real)}
+        else:
+            if abs(self._fold_torus(u, mu)) > 1e-4:
+                return None
+            data = {}
+        return Event("LPNS", u, located, {**data, "fold_torus": "a fold of cycles with a torus pair"})
 
     def special_point(self, event: Event, index: int) -> SpecialPoint:
         point = self.point(event.u)

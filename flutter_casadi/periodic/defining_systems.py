@@ -323,6 +323,44 @@ def resonance_angles(theta: float) -> dict[str, float]:
     return {"R1": s if k > 0 else np.nan, "R2": s if k < 0 else np.nan, "R3": k + 0.5, "R4": k}
 
 
+def _without_nearest(mu: np.ndarray, targets: Sequence[complex]) -> np.ndarray:
+    """``mu`` without the multiplier nearest each of ``targets`` in turn (each taken once)."""
+    rest = np.asarray(mu, complex)
+    for target in targets:
+        rest = np.delete(rest, np.argmin(np.abs(rest - target)))
+    return rest
+
+
+def fold_torus_test(kind: str, multipliers: np.ndarray, theta: float = 0.0) -> float:
+    """The fold-torus (LPNS) test of a point of an LPC or NS curve from its Floquet multipliers.
+
+    NS curve (pair ``exp(+-i theta)``): with the pair set aside, ``Re(m1 + m2) - 2`` for the two
+    multipliers nearest 1 (the trivial one and the one that reaches 1 at a fold). LPC curve (1 double):
+    with the two nearest 1 set aside, ``sign(P) min |m_i m_j - 1|`` over the pairs ``i < j`` of the
+    rest, ``P`` their product: it changes sign where a pair ``m_i m_j = 1`` forms (a torus pair on
+    the unit circle, or a real neutral saddle, which :func:`torus_pair` tells apart) and is
+    continuous, since the sign of ``P`` flips only where a factor vanishes.
+    """
+    mu = np.asarray(multipliers, complex)
+    if kind == "NS":
+        near = _without_nearest(mu, (np.exp(1j * theta), np.exp(-1j * theta)))
+        return float(np.sum(near[np.argsort(np.abs(near - 1.0))[:2]]).real - 2.0)
+    rest = _without_nearest(mu, (1.0, 1.0))
+    i, j = np.triu_indices(rest.size, 1)
+    f = rest[i] * rest[j] - 1.0
+    if f.size == 0:
+        return float("nan")
+    sign = np.sign(np.prod(f / np.maximum(np.abs(f), 1e-300)).real)
+    return float(sign * np.min(np.abs(f)))
+
+
+def torus_pair(multipliers: np.ndarray, tol: float = 1e-4) -> complex | None:
+    """The multiplier of a complex pair within ``tol`` of the unit circle (upper half plane), if any."""
+    mu = np.asarray(multipliers, complex)
+    pairs = mu[(mu.imag > tol) & (np.abs(np.abs(mu) - 1.0) < tol)]
+    return complex(pairs[np.argmin(np.abs(np.abs(pairs) - 1.0))]) if pairs.size else None
+
+
 def folded_angle(theta: float) -> float:
     """``theta`` reduced to ``[0, pi]`` (the pair ``exp(+-i theta)`` is the same)."""
     return float(abs(np.angle(np.exp(1j * theta))))

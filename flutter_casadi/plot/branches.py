@@ -49,6 +49,7 @@ LEGEND_LABELS = {
     "GH": "generalised Hopf",
     "ZH": "zero-Hopf",
     "HH": "double Hopf",
+    "LPNS": "fold-torus",
 }
 UNLABELLED_MARKERS = ("EP",)  # end points are not drawn: every branch has two
 OTHER_MARKER = {"marker": "P", "color": "black", "markersize": 6}  # types Table 3 does not name

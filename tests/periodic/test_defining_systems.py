@@ -27,6 +27,7 @@ from flutter_casadi.periodic.curves import cycle_bifurcation_curve
 from flutter_casadi.periodic.defining_systems import CycleBifurcationSystem
 
 A, W0, OM2, W = 0.5, 1.5, 1.0, 2.0
+OM3 = 0.7  # the fold-torus model's torus rate: angle 2 pi OM3 / W = 0.7 pi, no strong resonance
 CURVE_STEPS = Settings(ds=0.05, ds_max=0.25, corrector="newton")
 
 
@@ -261,3 +262,54 @@ def test_eigenfunction_guess_does_not_depend_on_the_parameters_scale(kind):
     np.testing.assert_allclose(guesses[1], guesses[0], atol=1e-9)
     if kind == "NS":
         assert guesses[1][-1] == pytest.approx(OM2 * 2 * np.pi / w, abs=1e-6)
+
+
+def fold_torus_model() -> Model:
+    """A Bautin oscillator ``g = mu + 2 r^2 - r^4`` (cycles ``s = r^2 = 1 +- sqrt(1 + mu)``, a fold at
+    ``mu = -1``; multipliers 1 and ``exp(4 s (1 - s) T)``, ``T = 2 pi / W``) driving the torus subsystem
+    (the pair ``exp((nu - a s) T +- i om2 T)``): the NS curve ``nu = a s`` touches the fold line
+    ``mu = -1`` at the fold-torus point ``(mu, nu) = (-1, a)``."""
+
+    def rhs(y, p):
+        x, z, ps, ss = y[0], y[1], y[2], y[3]
+        r2 = x**2 + z**2
+        g, rate = p["mu"] + 2 * r2 - r2**2, p["nu"] - A * r2
+        return [x * g - W * z, z * g + W * x, rate * ps - OM3 * ss, OM3 * ps + rate * ss]
+
+    return Model(name="fold_torus", states=["x", "z", "p", "s"], params={"mu": -0.5, "nu": -0.2}, rhs=rhs)
+
+
+def outer_cycle(param: str, lo: float, hi: float, up: bool):
+    """The stable cycle ``s = 1 + sqrt(1/2)`` at ``mu = -1/2``, ``nu = -0.2``, continued in ``param``."""
+    r = np.sqrt(1 + np.sqrt(0.5))
+    t = np.linspace(0.0, 2 * np.pi / W, 100)
+    y = np.c_[r * np.cos(W * t), r * np.sin(W * t), 0 * t, 0 * t]
+    problem = PeriodicProblem.from_orbit(fold_torus_model(), None, param, t, y, ntst=20, adaptations=0)
+    direction = (1.0 if up else -1.0) * np.eye(problem.layout.size)[problem.parameter_index]
+    settings = Settings(ds=0.05, ds_max=0.1, max_steps=60)
+    return continue_orbits(problem, lo, hi, settings=settings, direction=direction)
+
+
+def test_fold_torus_point_on_the_torus_and_fold_curves_where_they_touch():
+    """Both curves label LPNS at the closed form ``(-1, a)``; the NS curve ``nu = a s`` passes it on
+    the family's other side (it turns in ``mu`` there), the fold curve runs along ``mu = -1``."""
+    model = fold_torus_model()
+    (ns,) = outer_cycle("nu", -0.5, 1.5, up=True).special_of("NS")
+    assert ns.params["nu"] == pytest.approx(A * (1 + np.sqrt(0.5)), abs=1e-8)
+    plane = CurvePlane(["nu", "mu"], [(0.0, 1.0), (-1.5, 0.0)])
+    torus = cycle_bifurcation_curve(model, outer_cycle("nu", -0.5, 1.5, True), ns, plane, CURVE_STEPS)
+    mu, nu = torus.column("mu"), torus.column("nu")
+    s = nu / A
+    assert np.max(np.abs(mu - (s**2 - 2 * s))) < 1e-8 and s.min() < 0.9  # past the fold's s = 1
+    (lpns,) = torus.special_of("LPNS")
+    assert lpns.params["mu"] == pytest.approx(-1.0, abs=1e-10) and lpns.data["located"]
+    assert lpns.params["nu"] == pytest.approx(A, abs=1e-10)
+
+    (lpc,) = outer_cycle("mu", -1.5, -0.1, up=False).special_of("LPC")
+    plane = CurvePlane(["mu", "nu"], [(-1.5, 0.0), (-0.5, 1.5)])
+    fold = cycle_bifurcation_curve(model, outer_cycle("mu", -1.5, -0.1, False), lpc, plane, CURVE_STEPS)
+    assert np.max(np.abs(fold.column("mu") + 1.0)) < 1e-8
+    assert fold.column("nu").min() < 0 and fold.column("nu").max() > 1  # along the whole line
+    (lpns,) = fold.special_of("LPNS")
+    assert lpns.params["nu"] == pytest.approx(A, abs=1e-10) and lpns.data["located"]
+    assert lpns.data["angle"] == pytest.approx(2 * np.pi * OM3 / W, abs=1e-8)
