@@ -41,6 +41,7 @@ MARKERS = {
     "BPC": {"marker": "*", "markerfacecolor": "none", "markeredgecolor": "black", "markersize": 10},
     "UZ": {"marker": "x", "color": "black", "markersize": 6},
     "EP": {"marker": "|", "color": "gray", "markersize": 6},
+    "LPNS": {"marker": "h", "markerfacecolor": "none", "markeredgecolor": "black", "markersize": 8},
 }
 DEADBAND_LINE = {"color": "gray", "linestyle": "-.", "linewidth": 0.8}
 REGION_COLORS = {"stable": "#e8f5e9", "oscillatory": "#fde0dc", "divergence": "#e0e7fd",
