@@ -52,9 +52,9 @@ def to_csc(m: ca.DM) -> sp.csc_matrix:
 def csc_template(indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]) -> sp.csc_matrix:
     """A CSC matrix of the pattern ``(indices, indptr)`` (sorted, no duplicates; checked here, once),
     for :func:`with_pattern`."""
-    template = sp.csc_matrix(
-        (np.zeros(len(indices)), np.asarray(indices, np.int32), np.asarray(indptr, np.int32)), shape=shape
-    )
+    zeros = np.broadcast_to(0.0, len(indices))  # the values are never read: no memory for them
+    pattern = (np.asarray(indices, np.int32), np.asarray(indptr, np.int32))
+    template = sp.csc_matrix((zeros, *pattern), shape=shape)
     template.check_format(full_check=True)
     if not template.has_canonical_format:
         raise ValueError("csc_template: the pattern has unsorted or duplicate row indices")

@@ -359,7 +359,7 @@ class CycleBifurcationAssembly:
             parts += [dense(rd + 1, A, 2 * P), dense(rd + 2, A, 2 * P)]
         rows, cols = (np.concatenate([np.asarray(p[i]) for p in parts]) for i in (0, 1))
         self._csc = csc_pattern(rows, cols, self.shape)
-        self._entries = (rows, cols)
+        self._entries = (rows.astype(np.int32), cols.astype(np.int32))  # for the bordered pattern
 
     # --- evaluation -----------------------------------------------------------------------------
     def _arguments(self, u: np.ndarray, data: np.ndarray):
