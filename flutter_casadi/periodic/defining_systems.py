@@ -323,6 +323,35 @@ def resonance_angles(theta: float) -> dict[str, float]:
     return {"R1": s if k > 0 else np.nan, "R2": s if k < 0 else np.nan, "R3": k + 0.5, "R4": k}
 
 
+def signed_mean(factors: np.ndarray, log_moduli: np.ndarray | None = None) -> float:
+    """The sign of the (real part of the) product of ``factors`` times their geometric mean modulus:
+    the product's zeros and sign changes, finite where multipliers are huge (near a homoclinic orbit).
+    ``log_moduli``, if given, are the factors' ``log |f|`` (``factors`` then of unit modulus)."""
+    if factors.size == 0:
+        return 1.0
+    if log_moduli is None:
+        mags = np.abs(factors)
+        if np.any(mags == 0) or not np.all(np.isfinite(mags)):
+            return 0.0 if np.any(mags == 0) else float(np.sign(np.real(np.prod(np.sign(factors)))))
+        factors, log_moduli = factors / mags, np.log(mags)
+    if np.any(np.isneginf(log_moduli)):
+        return 0.0
+    return float(np.sign(np.real(np.prod(factors))) * np.exp(min(np.mean(log_moduli), 700.0)))
+
+
+def pair_products(mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The factors ``mu_i mu_j - 1`` (``i < j``) as unit phases and log moduli, where the product of
+    two huge multipliers overflows, ``mu_i mu_j`` itself (the 1 is then far below rounding)."""
+    i, j = np.triu_indices(mu.size, 1)
+    a, b = mu[i], mu[j]
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        f = a * b - 1.0
+        big = ~np.isfinite(f)
+        logs = np.where(big, np.log(np.abs(a)) + np.log(np.abs(b)), np.log(np.abs(f)))
+        phases = np.where(big, a / np.abs(a) * (b / np.abs(b)), f / np.where(f == 0, 1.0, np.abs(f)))
+    return phases, logs
+
+
 def _without_nearest(mu: np.ndarray, targets: Sequence[complex]) -> np.ndarray:
     """``mu`` without the multiplier nearest each of ``targets`` in turn (each taken once)."""
     rest = np.asarray(mu, complex)
@@ -336,22 +365,21 @@ def fold_torus_test(kind: str, multipliers: np.ndarray, theta: float = 0.0) -> f
 
     NS curve (pair ``exp(+-i theta)``): with the pair set aside, ``Re(m1 + m2) - 2`` for the two
     multipliers nearest 1 (the trivial one and the one that reaches 1 at a fold). LPC curve (1 double):
-    with the two nearest 1 set aside, ``sign(P) min |m_i m_j - 1|`` over the pairs ``i < j`` of the
-    rest, ``P`` their product: it changes sign where a pair ``m_i m_j = 1`` forms (a torus pair on
-    the unit circle, or a real neutral saddle, which :func:`torus_pair` tells apart) and is
-    continuous, since the sign of ``P`` flips only where a factor vanishes.
+    with the two nearest 1 set aside, the sign of the product of ``m_i m_j - 1`` over the pairs
+    ``i < j`` of the rest (:func:`pair_products`) times the smallest factor's modulus: continuous (the
+    sign flips only where a factor vanishes) and linear at a simple zero, where a pair
+    ``m_i m_j = 1`` forms (a torus pair on the unit circle, or a real neutral saddle, which
+    :func:`torus_pair` tells apart).
     """
     mu = np.asarray(multipliers, complex)
     if kind == "NS":
         near = _without_nearest(mu, (np.exp(1j * theta), np.exp(-1j * theta)))
         return float(np.sum(near[np.argsort(np.abs(near - 1.0))[:2]]).real - 2.0)
     rest = _without_nearest(mu, (1.0, 1.0))
-    i, j = np.triu_indices(rest.size, 1)
-    f = rest[i] * rest[j] - 1.0
-    if f.size == 0:
+    if rest.size < 2:
         return float("nan")
-    sign = np.sign(np.prod(f / np.maximum(np.abs(f), 1e-300)).real)
-    return float(sign * np.min(np.abs(f)))
+    phases, logs = pair_products(rest)
+    return float(np.sign(np.real(np.prod(phases))) * np.exp(min(np.min(logs), 700.0)))
 
 
 def torus_pair(multipliers: np.ndarray, tol: float = 1e-4) -> complex | None:

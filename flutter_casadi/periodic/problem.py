@@ -54,7 +54,14 @@ from .collocation.mesh import (
     shifted,
 )
 from .collocation.system import CollocationSystem, OrbitLayout
-from .defining_systems import REFINED_ITERATIONS, CycleBifurcationSystem, defining_system, folded_angle
+from .defining_systems import (
+    REFINED_ITERATIONS,
+    CycleBifurcationSystem,
+    defining_system,
+    folded_angle,
+    pair_products,
+    signed_mean,
+)
 
 NEWTON_TOL = 1e-10
 ANGLE_TOL = 1e-4  # an NS point with sin(theta) below this is the multiplier +-1, not a torus
@@ -624,8 +631,8 @@ class PeriodicProblem(ContinuationProblem):
             fold = float(np.log(max(abs(mu[0]), np.finfo(float).tiny)))  # clear where the tangent's is 1e-11
         return {
             "LPC": fold,
-            "PD": _signed_mean(1.0 + real),
-            "NS": _signed_mean(*_pair_products(mu)),
+            "PD": signed_mean(1.0 + real),
+            "NS": signed_mean(*pair_products(mu)),
             "BPC": float(point.info.get("augmented_det_sign", np.nan)),
         }
 
@@ -995,22 +1002,6 @@ class PeriodicProblem(ContinuationProblem):
         return problem
 
 
-def _signed_mean(factors: np.ndarray, log_moduli: np.ndarray | None = None) -> float:
-    """The sign of the (real part of the) product of ``factors`` times their geometric mean modulus:
-    the product's zeros and sign changes, finite where multipliers are huge (near a homoclinic orbit).
-    ``log_moduli``, if given, are the factors' ``log |f|`` (``factors`` then of unit modulus)."""
-    if factors.size == 0:
-        return 1.0
-    if log_moduli is None:
-        mags = np.abs(factors)
-        if np.any(mags == 0) or not np.all(np.isfinite(mags)):
-            return 0.0 if np.any(mags == 0) else float(np.sign(np.real(np.prod(np.sign(factors)))))
-        factors, log_moduli = factors / mags, np.log(mags)
-    if np.any(np.isneginf(log_moduli)):
-        return 0.0
-    return float(np.sign(np.real(np.prod(factors))) * np.exp(min(np.mean(log_moduli), 700.0)))
-
-
 def _pair_crossed(before: np.ndarray, after: np.ndarray) -> bool:
     """Whether the number of complex multipliers outside the unit circle (the trivial one left out)
     differs by two between two orbits' spectra: a pair crossed it, a torus bifurcation between them."""
@@ -1020,19 +1011,6 @@ def _pair_crossed(before: np.ndarray, after: np.ndarray) -> bool:
         return int(np.sum((mu.imag != 0) & (np.abs(mu) > 1.0)))
 
     return abs(outside(before) - outside(after)) == 2
-
-
-def _pair_products(mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The factors ``mu_i mu_j - 1`` (``i < j``) as unit phases and log moduli, where the product of
-    two huge multipliers overflows, ``mu_i mu_j`` itself (the 1 is then far below rounding)."""
-    i, j = np.triu_indices(mu.size, 1)
-    a, b = mu[i], mu[j]
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        f = a * b - 1.0
-        big = ~np.isfinite(f)
-        logs = np.where(big, np.log(np.abs(a)) + np.log(np.abs(b)), np.log(np.abs(f)))
-        phases = np.where(big, a / np.abs(a) * (b / np.abs(b)), f / np.where(f == 0, 1.0, np.abs(f)))
-    return phases, logs
 
 
 def _on_scale(model: Model, param: str, scale: str) -> Model:
