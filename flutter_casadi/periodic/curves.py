@@ -328,11 +328,13 @@ class CycleBifurcationCurve(ContinuationProblem):
         """NS: the resonance angles; LPC: the tangent's ``q1`` component ``CP`` (it vanishes where the
         curve turns in ``q1``; at a cusp of cycles its ``q2`` component, ``CP_q2``, with it); both: the
         fold-torus test ``LPNS``."""
-        tests = {"LPNS": self._fold_torus(point.u, point.spectrum)} if self.kind in ("LPC", "NS") else {}
+        if self.kind == "PD":
+            return {}
+        tests = {"LPNS": self._fold_torus(point.u, point.spectrum)}
         if self.kind == "LPC":
             i = self.parameter_index
             return {"CP": float(tangent[i]), "CP_q2": float(tangent[i + 1]), **tests}
-        return {**resonance_angles(self._theta(point.u)), **tests} if self.kind == "NS" else {}
+        return {**resonance_angles(self._theta(point.u)), **tests}
 
     def _theta(self, u: np.ndarray) -> float:
         """``theta`` as continued (not folded: R1 and R2 are where it passes 0 and pi)."""
