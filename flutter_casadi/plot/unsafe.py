@@ -1,4 +1,4 @@
-"""The unsafe region drawn: its intervals shaded, the outer (nonlinear) boundary as one curve and
+"""The unsafe region drawn: its outline shaded, the outer (nonlinear) boundary as one curve and
 the linear boundary of the same diagrams beside it (paper figs 14, 19)."""
 
 from __future__ import annotations
@@ -17,39 +17,29 @@ LINEAR_MARKS = {"color": "black", "marker": "+", "linestyle": "none", "markersiz
 def plot_unsafe_region(
     region, ax: plt.Axes | None = None, x_scale: float = 1.0, color: str = UNSAFE_COLOR, label: str = ""
 ) -> plt.Figure:
-    """The unsafe intervals shaded (between overlapping intervals of neighbouring slices as
-    quadrilaterals, an interval without one as a thin band about its slice), the outer boundary
-    through the slices' ``outer`` values, the linear boundary (the diagrams' own Hopf values, +) and
-    the diagrams' folds of cycles. ``region``: an :class:`~flutter_casadi.studies.unsafe.UnsafeRegion`,
-    its first parameter on x (times ``x_scale``)."""
+    """The region's outline (``region.outline``: its slices joined along the curves that bound them,
+    or straight) shaded, its outer boundary as one curve, the
+    linear boundary (the diagrams' own Hopf values, +) and the diagrams' folds of cycles.
+    ``region``: an :class:`~flutter_casadi.studies.unsafe.UnsafeRegion`, its first parameter on x
+    (times ``x_scale``)."""
     if ax is None:
         _, ax = plt.subplots(figsize=(6.0, 5.4))
+    drawn = region.outline
     slices = sorted(region.slices, key=lambda s: s.value)
     y = np.array([s.value for s in slices])
     label, outer_label = label or "unsafe: stable LCO beside a stable equilibrium", label or "outer boundary"
     compare = color != UNSAFE_COLOR  # one of several regions: lighter, no markers
     fill = {"color": color, "alpha": 0.3 if compare else 1.0, "linewidth": 0, "zorder": 0.5}
-    for k, s in enumerate(slices):
-        for lo, hi in s.intervals:
-            partners = [(n, i) for n in (k - 1, k + 1) if 0 <= n < len(slices)
-                        for i in slices[n].intervals if i[0] <= hi and i[1] >= lo]  # fmt: skip
-            for n, (plo, phi) in partners:
-                if n == k + 1:  # a quadrilateral between overlapping intervals of neighbouring slices
-                    xs, ys = [lo, hi, phi, plo], [y[k], y[k], y[n], y[n]]
-                    ax.fill(np.array(xs) * x_scale, ys, **fill, label=label)
-                    label = None
-            if not partners:  # alone: a band a quarter of the way to its neighbours
-                half = 0.25 * np.min(np.abs(np.diff(y))) if y.size > 1 else 0.01 * (1 + abs(s.value))
-                band = [s.value - half, s.value + half]
-                ax.fill_betweenx(band, lo * x_scale, hi * x_scale, **fill, label=label)
-                label = None
-    outer = np.array([s.outer for s in slices])
+    for polygon in drawn.polygons:
+        ax.fill(polygon[:, 0] * x_scale, polygon[:, 1], **fill, label=label)
+        label = None
+    outer = drawn.outer
     if compare:
-        ax.plot(outer * x_scale, y, color=color, linewidth=2.0, zorder=3, label=None)
+        ax.plot(outer[:, 0] * x_scale, outer[:, 1], color=color, linewidth=2.0, zorder=3, label=None)
         ax.set_xlabel(region.param)
         ax.set_ylabel(region.second)
         return ax.figure
-    ax.plot(outer * x_scale, y, **OUTER_LINE, zorder=3, label=outer_label)
+    ax.plot(outer[:, 0] * x_scale, outer[:, 1], **OUTER_LINE, zorder=3, label=outer_label)
     linear = np.array([s.linear for s in slices])
     ax.plot(linear * x_scale, y, **LINEAR_MARKS, zorder=3, label="linear boundary (diagrams)")
     folds = [(x, s.value) for s in slices for x in s.folds]

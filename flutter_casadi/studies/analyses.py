@@ -327,9 +327,11 @@ def run_unsafe(
     values of the second parameter (the source's own result where the value is the source's own).
 
     Each diagram is the source continuation with the second parameter set, and with the parameters
-    the unsafe analysis sets beyond the file's (e/d, say) on top of the source's.
+    the unsafe analysis sets beyond the file's (e/d, say) on top of the source's. The region's
+    outline follows the curves of the earlier curve analyses its ``curves`` names.
     """
     from .unsafe import unsafe_region
+    from .unsafe_outline import outline
 
     o, source = analysis.options, problem.analysis(analysis.options["source"])
     own = {k: v for k, v in analysis.params.items() if v not in (problem.params.get(k), source.params.get(k))}
@@ -343,7 +345,9 @@ def run_unsafe(
             return done
         return run_analysis(problem, replace(source, params={**base, second: value}), progress)
 
-    return unsafe_region(diagram, o["values"], source.options["param"], second, o["amplitude"], progress)
+    region = unsafe_region(diagram, o["values"], source.options["param"], second, o["amplitude"], progress)
+    region.outline = outline(region, {name: (results or {}).get(name, []) for name in o["curves"]})
+    return region
 
 
 def simulation(model: Model, params: Mapping[str, float], o: Mapping[str, Any]) -> Any:

@@ -168,6 +168,9 @@ def _picked(problem: ProblemFile, ids: Sequence[str]) -> list[Analysis]:
     for a in picked:
         if a.kind in ("curve", "unsafe") and a.options["source"] not in ids:
             raise InputError(f"--analysis {a.id}: its source {a.options['source']!r} must be run too")
+        missing = [c for c in a.options.get("curves", ()) if c not in ids]
+        if missing:
+            raise InputError(f"--analysis {a.id}: its curve {missing[0]!r} must be run too")
     return picked
 
 

@@ -186,7 +186,8 @@ def _problem(path: Path, data: dict[str, Any]) -> ProblemFile:
 
 
 def _unsafe(a: Analysis, earlier: list[Analysis], model: Model) -> None:
-    """An unsafe analysis: its source an earlier continuation with cycles, its values, its state."""
+    """An unsafe analysis: its source an earlier continuation with cycles, its values, its state, its
+    curves earlier curve analyses in the same two parameters."""
     o = a.options
     source = next((b for b in earlier if b.id == o["source"]), None)
     if source is None or source.kind != "continuation" or not source.options["periodic"]:
@@ -201,6 +202,15 @@ def _unsafe(a: Analysis, earlier: list[Analysis], model: Model) -> None:
     if o["second_range"]:
         lo, hi = o["second_range"]
         o["values"] = [lo + (hi - lo) * k / (o["n"] - 1) for k in range(o["n"])]
+    for name in o["curves"]:
+        curve = next((b for b in earlier if b.id == name and b.kind == "curve"), None)
+        origin = next((b for b in earlier if curve and b.id == curve.options["source"]), None)
+        plane = (origin.options["param"], curve.options["second"]) if curve and origin else ()
+        if plane != (source.options["param"], o["second"]):
+            raise InputError(
+                f"analysis {a.id!r}.curves: {name!r} is no earlier curve analysis in "
+                f"({source.options['param']}, {o['second']})"
+            )
     o["amplitude"] = o["amplitude"] or model.states[0]
     try:
         model.state_index(o["amplitude"])

@@ -422,6 +422,11 @@ KINDS: dict[str, dict[str, Key]] = {
         "amplitude": Key(
             _string, "the state whose max |.| over a cycle is its amplitude (default: the first)"
         ),
+        "curves": Key(
+            _names,
+            "earlier curve analyses in (param, second) whose curves the region's edges follow",
+            default=[],
+        ),
     },
 }
 PANEL = {

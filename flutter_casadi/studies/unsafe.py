@@ -22,7 +22,8 @@ slice is the list of intervals of U, each with the largest amplitude of the stab
 
 :func:`unsafe_region` computes the diagrams over the values (a bar on a terminal, a signal keeping
 the slices done) and returns an :class:`UnsafeRegion`, saved as arrays (:meth:`UnsafeRegion.arrays`)
-and as JSON (:meth:`UnsafeRegion.record`).
+and as JSON (:meth:`UnsafeRegion.record`); :mod:`.unsafe_outline` joins its slices along the
+two-parameter curves of the special points that bound them.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ import numpy as np
 from ..core import interrupt
 from ..core.branch import Branch
 from ..errors import FlutterError, one_line
+from .unsafe_outline import Outline, outline
 
 Intervals = list[tuple[float, float]]
 ENDS_TOL = 1e-3  # of a run's extent: its points beyond a located end are the branch's coarser mesh
@@ -90,13 +92,16 @@ class Slice:
 @dataclass
 class UnsafeRegion:
     """The unsafe region of a model in ``(param, second)``: one :class:`Slice` per value of
-    ``second``, amplitudes those of the state ``amplitude``; ``interrupted`` if a signal stopped it."""
+    ``second``, amplitudes those of the state ``amplitude``; ``interrupted`` if a signal stopped it;
+    ``outline`` its polygons and outer boundary (:func:`~.unsafe_outline.outline`; the slices
+    joined straight unless drawn along curves)."""
 
     param: str
     second: str
     amplitude: str
     slices: list[Slice]
     interrupted: bool = False
+    outline: Outline | None = None
 
     @property
     def values(self) -> np.ndarray:
@@ -126,6 +131,10 @@ class UnsafeRegion:
                 -1, 2
             )
             out |= {name: pairs[:, 1], f"{name}_slice": pairs[:, 0].astype(int)}
+        if self.outline is not None:
+            shapes = self.outline.polygons or [np.zeros((0, 2))]
+            out |= {"outer_boundary": self.outline.outer, "polygon_xy": np.vstack(shapes),
+                    "polygon_index": np.repeat(np.arange(len(shapes)), [len(p) for p in shapes])}  # fmt: skip
         return out
 
     @classmethod
@@ -139,12 +148,16 @@ class UnsafeRegion:
         for s in slices:
             s.intervals = [tuple(i) for i in s.intervals]
         head = (record["param"], record["second"], record["amplitude"])
-        return cls(*head, slices, bool(record.get("interrupted")))
+        region = cls(*head, slices, bool(record.get("interrupted")))
+        drawn = record.get("outline")
+        region.outline = Outline.from_record(drawn) if drawn else outline(region)
+        return region
 
     def record(self) -> dict[str, Any]:
         """The region as plain JSON-able data (NaN kept as None by :func:`~.io.jsonable`)."""
         head = {"param": self.param, "second": self.second, "amplitude": self.amplitude}
-        return {**head, "interrupted": self.interrupted, "slices": [vars(s) for s in self.slices]}
+        drawn = {"outline": self.outline.record()} if self.outline is not None else {}
+        return {**head, "interrupted": self.interrupted, "slices": [vars(s) for s in self.slices], **drawn}
 
 
 # ---- intervals ----------------------------------------------------------------------------------
@@ -331,6 +344,7 @@ def unsafe_region(
         if bar is not None:
             bar.close()
     region.interrupted = region.interrupted or interrupt.stopping()
+    region.outline = outline(region)
     return region
 
 

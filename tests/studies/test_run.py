@@ -155,6 +155,8 @@ SWEEP = "[[analysis]]\nid = 'a'\nkind = 'sweep'\nparam = 'K_theta'\n"
 CONTINUATION = continuation_analysis("a", "K_theta", (0, 1))
 CURVE = "[[analysis]]\nid = 'c'\nkind = 'curve'\nsource = 'a'\nsecond = 'K_psi'\nsecond_range = [0, 1]\n"
 MAP = "[[analysis]]\nid = 'm'\nkind = 'map'\nx = 'K_theta'\nx_range = [0, 1]\ny = 'K_psi'\ny_range = [0, 1]\n"
+CYCLES = continuation_analysis("a", "K_theta", (0, 1), "periodic = true")
+UNSAFE = "[[analysis]]\nid = 'u'\nkind = 'unsafe'\nsource = 'a'\nsecond = 'K_psi'\nvalues = [0.2]\n"
 BAD = [
     (HEAD + "[[analysis]\n", "malformed TOML"),
     (HEAD + "colour = 1\n" + MODES, "top level.colour: unknown key"),
@@ -181,6 +183,8 @@ BAD = [
     (HEAD + CONTINUATION + CURVE + "within = [0.5]\n", "(c).within: expected [LO, HI]"),
     (HEAD + CONTINUATION + CURVE + "adapt_every = -1\n", "(c).adapt_every: expected an integer >= 0"),
     (HEAD + MAP + "model = 'nosuch'\n", "(m).model: unknown model 'nosuch'"),
+    (HEAD + CYCLES + UNSAFE + "curves = ['c']\n" + CURVE, "'u'.curves: 'c' is no earlier curve analysis in"),
+    (HEAD + CYCLES + CURVE.replace("K_psi", "C_psi") + UNSAFE + "curves = ['c']\n", "in (K_theta, K_psi)"),
     (
         "model = 'basic-freeplay'\n" + MAP + "model = 'basic'\n[analysis.params]\ndelta = 0.1\n",
         "(m).params.delta",

@@ -15,7 +15,8 @@ from flutter_casadi.core.branch import Branch, Point, SpecialPoint
 from flutter_casadi.model.library import load_model
 from flutter_casadi.simulation.integrate import simulate
 from flutter_casadi.studies.run import run_problem
-from flutter_casadi.studies.unsafe import difference, intersection, region_slice, union
+from flutter_casadi.studies.unsafe import Slice, UnsafeRegion, difference, intersection, region_slice, union
+from flutter_casadi.studies.unsafe_outline import outline
 
 BETAS = [0.3, 0.45, 0.6, 0.75, 0.9]
 BAUTIN = DATA / "bautin_unsafe.toml"
@@ -47,6 +48,33 @@ def test_a_stable_window_between_two_hopf_points_has_its_outer_boundary():
     assert s.intervals == [(1.2, 3.0)] and s.amplitudes == [0.5]
     assert s.equilibria == [(1.0, 5.0)] and s.end == 5.0
     assert (s.outer, s.linear) == (3.0, 1.0)
+
+
+def line(xs, ys, special: dict[int, str] | None = None) -> Branch:
+    """A two-parameter curve in (p, q) through the given points, with special points (index -> type)."""
+    points = [Point(np.zeros(1), {"p": x, "q": y}, None, np.zeros(0)) for x, y in zip(xs, ys, strict=True)]
+    marks = [SpecialPoint(t, k, {"p": xs[k], "q": ys[k]}, np.zeros(1)) for k, t in (special or {}).items()]
+    return Branch("curve", ["p", "q"], {}, ["y"], points, marks)
+
+
+def test_outline_turns_from_one_curve_to_the_other_where_they_meet():
+    """Outer ends at q = 0 on curve A (p = 1 + q) and at q = 2 on curve B (p = 3 - q): the outer
+    boundary runs along A to their meeting point (2, 1), labelled LPNS, and along B from it; an end
+    on no curve is joined straight."""
+    region = UnsafeRegion(
+        "p", "q", "y", [Slice(0.0, [(0.5, 1.0)], outer=1.0), Slice(2.0, [(0.5, 1.0)], outer=1.0)]
+    )
+    q = np.linspace(-0.5, 2.5, 31)
+    a, b = line(1 + q[:21], q[:21], {15: "LPNS"}), line(3 - q[10:], q[10:], {5: "LPNS"})
+    drawn = outline(region, {"A": [a], "B": [b]})
+    ((_, _, how),) = drawn.edges
+    assert how == "along A then B from (2, 1)"
+    x, y = drawn.outer.T
+    assert (x[0], y[0], x[-1], y[-1]) == (1.0, 0.0, 1.0, 2.0)
+    assert x == pytest.approx(np.where(y <= 1, 1 + y, 3 - y), abs=1e-12) and 2.0 in x
+    (polygon,) = drawn.polygons  # its left edge, p = 0.5, on no curve: straight
+    assert polygon[:, 0].min() == 0.5 and polygon.max(axis=0)[0] == 2.0
+    assert outline(region).edges == [(0.0, 2.0, "straight")]
 
 
 def marked(curve, param: str, second: str) -> dict[float, float]:
@@ -83,6 +111,12 @@ def test_bautin_region_is_the_closed_form(tmp_path):
     assert record["slices"][0]["intervals"][0] == pytest.approx([-(BETAS[0] ** 2) / 4, 0.0], abs=1e-8)
     arrays = np.load(tmp_path / "out" / record["arrays"])
     assert arrays["interval_lo"] == pytest.approx([-(b**2) / 4 for b in BETAS], abs=1e-8)
+    # the outline follows the fold curve between the slices, which straight edges miss by 1.4e-3
+    x, beta = arrays["outer_boundary"].T
+    assert beta[0] == BETAS[0] and beta[-1] == BETAS[-1] and len(beta) > 4 * len(BETAS)
+    assert x == pytest.approx(-(beta**2) / 4, abs=1e-9)
+    assert [e[2] for e in region.outline.edges] == ["along folds"] * (len(BETAS) - 1)
+    assert UnsafeRegion.from_record(record).outline.outer == pytest.approx(region.outline.outer)
     assert "## unsafe" in (tmp_path / "out" / "summary.md").read_text()
     model = load_model(f"{MODELS / 'normal_forms.py'}:bautin")
     for s in region.slices[::2]:
@@ -122,7 +156,7 @@ def test_unsafe_region_over_a_study_grid(tmp_path):
     from flutter_casadi.studies.grid import load_study
     from flutter_casadi.studies.unsafe import UnsafeRegion
 
-    study = load_study(BAUTIN, {"w": [1.0, 3.0]}, tmp_path / "study", analyses=["diagram", "unsafe"])
+    study = load_study(BAUTIN, {"w": [1.0, 3.0]}, tmp_path / "study", analyses=["diagram", "folds", "unsafe"])
     results = study.run(executor="serial")
     assert all(r["status"] == "ok" for r in results.records.values())
     assert results.summary["plots"] == ["unsafe.png"] and (tmp_path / "study" / "unsafe.png").is_file()
