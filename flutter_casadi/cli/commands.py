@@ -276,6 +276,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plot(args: argparse.Namespace) -> int:
+    from ..studies.problem_file import load_problem_file
+
+    problem = load_problem_file(args.problem)
+    from ..studies.replot import replot
+
+    print(f"{problem.title}: wrote {replot(problem, args.output)}")
+    return 0
+
+
 def cmd_study(args: argparse.Namespace) -> int:
     over = over_values(args.over)
     if args.scheduler is not None and args.executor not in (None, "dask"):

@@ -130,6 +130,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="DIR", help="results directory (default results/NAME/)")
     p.set_defaults(func=commands.cmd_run)
 
+    p = cmd["plot"]
+    p.add_argument("problem", metavar="PROBLEM.toml", help="the problem file")
+    p.add_argument("-o", "--output", metavar="DIR", help="its results directory (default results/NAME/)")
+    p.set_defaults(func=commands.cmd_plot)
+
     p = cmd["study"]
     p.add_argument("problem", metavar="PROBLEM.toml", help="the problem file")
     p.add_argument(

@@ -82,6 +82,13 @@ COMMANDS = {  # name: (one-line help, description, epilog)
         "and summary.md into DIR (default results/NAME/, NAME = the file's stem).",
         None,  # the problem-file schema, filled in by build_parser
     ),
+    "plot": (
+        "draw a problem file's figure again from its results, nothing recomputed",
+        "Read the results directory DIR that 'run' wrote (default results/NAME/) and draw the panels of\n"
+        "the problem file as it is now into DIR/NAME.png: a panel's limits, titles or layout changed\n"
+        "without running the analyses again. Simulations and sweeps are redrawn by 'run' only.",
+        "example:\n  flutter-track plot problems/fig19.toml",
+    ),
     "study": (
         "a problem file's continuations over a grid of parameter values (a parameter study)",
         "Run the continuation and curve analyses of a problem file once for every combination of the\n"

@@ -188,7 +188,8 @@ def plot_bifurcation(
     if legend and shown:
         order = [*LEGEND_LABELS, "neutral saddle", "deadband"]
         keys = sorted(shown, key=lambda key: order.index(key) if key in order else len(order))
-        handles = [_legend_handle(key) for key in keys]
+        earlier = dict(zip(*reversed(ax.get_legend_handles_labels()), strict=True))  # drawn beneath
+        handles = [*earlier.values(), *(_legend_handle(key) for key in keys)]
         ax.legend(handles=handles, fontsize="small", loc="best")
     ax.set_xlabel(_label(x, x_scale))
     ax.set_ylabel(_label(y, scale))

@@ -187,7 +187,7 @@ def run_problem(
             if analysis.id in results and analysis.id not in records:
                 records[analysis.id] = save_analysis(out, problem.model, analysis, results[analysis.id])
         panels = [p for p in problem.panels if all(i in results for i in p["analysis"])]
-        figure = _figure(problem, panels, results, out) if panels else None
+        figure = draw_problem_figure(problem, panels, results, out) if panels else None
         plots = [figure.name] if figure else []
         mark = {"interrupted": True} if stopped else {}
         io.update_summary(out, analyses=list(records.values()), plots=plots, **mark)
@@ -208,9 +208,10 @@ def _bar(problem: ProblemFile, show: bool):
     return tqdm(total=len(problem.analyses), desc=problem.name, unit="analysis", dynamic_ncols=True)
 
 
-def _figure(
+def draw_problem_figure(
     problem: ProblemFile, panels: list[dict[str, Any]], results: Mapping[str, Any], out: Path
 ) -> Path:
+    """The problem's figure of ``panels`` from ``results`` (by analysis id) as ``out/NAME.png``."""
     from ..plot.figure import draw_figure
 
     f = problem.figure

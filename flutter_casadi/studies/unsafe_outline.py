@@ -6,8 +6,8 @@ each lies on the two-parameter curve of that special point. Between two neighbou
 ``(x1, y1)`` is (:func:`edge`):
 
     along one curve     both ends lie on it (it crosses ``y = y0`` within :data:`MATCH` of ``x0``,
-                        ``y = y1`` within it of ``x1``) and its arc between them stays between the
-                        two slices: that arc;
+                        ``y = y1`` within it of ``x1``, and no other curve passes much closer) and
+                        its arc between them stays between the two slices: that arc;
     along two curves    one end on each, the curves meeting between the slices (within
                         :data:`MEET`, at a fold-torus point LPNS, a generalised Hopf point GH, ...):
                         the first's arc to the meeting point, the second's from it;
@@ -153,8 +153,7 @@ def edge(
     """The edge from ``a`` to ``b`` (ends of intervals on two neighbouring slices) and how it was
     drawn: along one curve, along two meeting between the slices, or straight (module docstring)."""
     band = sorted((a[1], b[1]))
-    at_a = [(c, t) for c in curves for t in _crossings(c, a, frame)]
-    at_b = [(c, t) for c in curves for t in _crossings(c, b, frame)]
+    at_a, at_b = _crossings(curves, a, frame), _crossings(curves, b, frame)
     best: tuple[float, np.ndarray, str] | None = None
     for ca, ta in at_a:
         for cb, tb in at_b:
@@ -180,19 +179,23 @@ def edge(
     return path, best[2]
 
 
-def _crossings(curve: Curve, end: tuple[float, float], frame: _Frame) -> list[float]:
-    """Positions ``t = i + s`` (segment ``i``, fraction ``s``) where ``curve`` crosses ``y = end[1]``
-    within :data:`MATCH` of ``end[0]``."""
-    x, y = curve.xy[:, 0], curve.xy[:, 1]
-    out = []
-    for i in range(len(y) - 1):
-        lo, hi = sorted((y[i], y[i + 1]))
-        if not lo <= end[1] <= hi:
-            continue
-        s = 0.0 if y[i + 1] == y[i] else (end[1] - y[i]) / (y[i + 1] - y[i])
-        if abs(x[i] + s * (x[i + 1] - x[i]) - end[0]) <= MATCH * frame.sx:
-            out.append(i + s)
-    return out
+def _crossings(curves: Sequence[Curve], end: tuple[float, float], frame: _Frame) -> list[tuple[Curve, float]]:
+    """The curves crossing ``y = end[1]`` within :data:`MATCH` of ``end[0]``, each with its position
+    ``t = i + s`` (segment ``i``, fraction ``s``); of several, those about as close as the closest
+    (within ten times its distance): two curves pass through one end only at a meeting point."""
+    found = []
+    for c in curves:
+        x, y = c.xy[:, 0], c.xy[:, 1]
+        for i in range(len(y) - 1):
+            lo, hi = sorted((y[i], y[i + 1]))
+            if not lo <= end[1] <= hi:
+                continue
+            s = 0.0 if y[i + 1] == y[i] else (end[1] - y[i]) / (y[i + 1] - y[i])
+            gap = abs(x[i] + s * (x[i + 1] - x[i]) - end[0])
+            if gap <= MATCH * frame.sx:
+                found.append((gap, c, i + s))
+    closest = min((gap for gap, _, _ in found), default=0.0)
+    return [(c, t) for gap, c, t in found if gap <= 10 * closest + 1e-9 * frame.sx]
 
 
 def _point(xy: np.ndarray, t: float) -> np.ndarray:
