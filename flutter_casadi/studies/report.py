@@ -108,7 +108,8 @@ def write_markdown(
 def unsafe_lines(analysis: Analysis, region: Any) -> list[str]:
     """An unsafe region as a markdown table: per value of the second parameter, the linear and
     outer boundaries, the unsafe intervals with their largest amplitudes (also in degrees), the
-    folds of cycles and the homoclinic values; then the diagrams that failed."""
+    folds of cycles and the homoclinic values; then how the outer boundary runs between the
+    slices and the diagrams that failed."""
     p, q, a = region.param, region.second, region.amplitude
     lines = [f"## {analysis.id}: unsafe region in ({p}, {q}), from {len(region.slices)} diagrams in {p}", ""]
     rows = [[q, "linear", "outer", f"unsafe {p} intervals", f"max |{a}| (deg)", "LPC", "HOM"]]
@@ -118,6 +119,8 @@ def unsafe_lines(analysis: Analysis, region: Any) -> list[str]:
         cells = [f"{s.linear:.6g}", f"{s.outer:.6g}", spans, sizes]
         rows.append([f"{s.value:.6g}", *cells, _values(s.folds), _values(s.homoclinic)])
     lines += [format_table(rows, markdown=True), ""]
+    edges = region.outline.edges if region.outline is not None else []
+    lines += [f"- outer boundary, {q} from {lo:.6g} to {hi:.6g}: {how}" for lo, hi, how in edges]
     lines += [f"- {q} = {s.value:.6g}: {s.error}" for s in region.slices if s.error]
     return lines + (["- interrupted", ""] if region.interrupted else [""])
 

@@ -117,7 +117,8 @@ def test_bautin_region_is_the_closed_form(tmp_path):
     assert x == pytest.approx(-(beta**2) / 4, abs=1e-9)
     assert [e[2] for e in region.outline.edges] == ["along folds"] * (len(BETAS) - 1)
     assert UnsafeRegion.from_record(record).outline.outer == pytest.approx(region.outline.outer)
-    assert "## unsafe" in (tmp_path / "out" / "summary.md").read_text()
+    markdown = (tmp_path / "out" / "summary.md").read_text()
+    assert "## unsafe" in markdown and "- outer boundary, beta from 0.3 to 0.45: along folds" in markdown
     model = load_model(f"{MODELS / 'normal_forms.py'}:bautin")
     for s in region.slices[::2]:
         start = [math.sqrt(s.value), 0.0]  # on the cycle's side of the unstable one
