@@ -87,7 +87,8 @@ COMMANDS = {  # name: (one-line help, description, epilog)
         "Read the results directory DIR that 'run' wrote (default results/NAME/) and draw the panels of\n"
         "the problem file as it is now into DIR/NAME.png: a panel's limits, titles or layout changed\n"
         "without running the analyses again. Simulations and sweeps are redrawn by 'run' only.",
-        "example:\n  flutter-track plot problems/fig19.toml",
+        "example (after a run: a panel changed, the figure drawn again in a second):\n"
+        "  flutter-track run problems/fig04.toml -o out && flutter-track plot problems/fig04.toml -o out",
     ),
     "study": (
         "a problem file's continuations over a grid of parameter values (a parameter study)",
