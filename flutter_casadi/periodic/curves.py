@@ -97,6 +97,7 @@ class CycleBifurcationCurve(ContinuationProblem):
         self._use(mesh)
         lay = self.layout
         self.adapt_every, self.shrink, self.steps = adapt_every, shrink, 0
+        self.dropped: list[str] = []  # LPNS zeros not taken, said in the curve's notes
         x = np.array(x, float)
         self.reference = lay.profile_of(x).copy()
         q = np.array([to_internal(self.params[p], s) for p, s in zip(free, scales, strict=True)])
@@ -373,7 +374,8 @@ class CycleBifurcationCurve(ContinuationProblem):
         curves touch: the zero of the LPNS test by the engine's secant search. On an LPC curve a zero
         without a complex pair on the unit circle is a neutral saddle (a real pair ``m, 1/m``), no
         bifurcation: None; on an NS curve one where no multiplier besides the trivial one is near 1
-        (the test's choice of multipliers jumped), None too."""
+        (the test's choice of multipliers jumped), None too. Such a zero whose point was only
+        interpolated (the corrector failed in the search) is said in the curve's notes."""
         found = locate_on_branch(self, self._fold_torus, self.on_current(before), self.on_current(after))
         if found is None:
             return None
@@ -382,13 +384,25 @@ class CycleBifurcationCurve(ContinuationProblem):
         if self.kind == "LPC":
             pair = torus_pair(mu)
             if pair is None:
+                complex_pairs = np.abs(np.abs(mu[np.abs(mu.imag) > 1e-4]) - 1.0)
+                if not located and complex_pairs.size:  # a torus pair the interpolation may have missed
+                    self._drop(u, f"its nearest complex pair {complex_pairs.min():.1e} off the unit circle")
                 return None
             data = {"angle": float(np.angle(pair)), "k": float(pair.real)}
         else:
-            if abs(self._fold_torus(u, mu)) > 1e-4:
+            test = abs(self._fold_torus(u, mu))
+            if test > 1e-4:
+                if not located:
+                    self._drop(u, f"its test {test:.1e} there")
                 return None
             data = {}
         return Event("LPNS", u, located, {**data, "fold_torus": "a fold of cycles with a torus pair"})
+
+    def _drop(self, u: np.ndarray, why: str) -> None:
+        """Say in the curve's notes that an LPNS zero, only interpolated (the corrector failed in
+        the search), was not taken."""
+        where = ", ".join(f"{q} = {v:.8g}" for q, v in zip(self.parameters, self.natural(u), strict=True))
+        self.dropped.append(f"LPNS zero at {where} not taken: interpolated (the corrector failed), {why}")
 
     def special_point(self, event: Event, index: int) -> SpecialPoint:
         point = self.point(event.u)
@@ -521,4 +535,5 @@ def cycle_bifurcation_curve(
                 _generalised_hopf(problem, curve, at_start)
     if problem.kind == "NS":
         curve.notes.append(_resonance_note(curve))
+    curve.notes.extend(problem.dropped)
     return curve

@@ -313,3 +313,21 @@ def test_fold_torus_point_on_the_torus_and_fold_curves_where_they_touch():
     (lpns,) = fold.special_of("LPNS")
     assert lpns.params["nu"] == pytest.approx(A, abs=1e-10) and lpns.data["located"]
     assert lpns.data["angle"] == pytest.approx(2 * np.pi * OM3 / W, abs=1e-8)
+
+
+def test_an_lpns_zero_not_taken_where_the_search_only_interpolated_is_said_in_the_notes(monkeypatch):
+    """Where the corrector fails in the secant search its point is only interpolated; a fold-torus
+    zero there whose pair does not lie on the unit circle is no LPNS, and the curve's notes say so."""
+    from flutter_casadi.periodic import curves
+
+    located = curves.locate_on_branch
+    monkeypatch.setattr(curves, "locate_on_branch", lambda *a: (located(*a)[0], False))
+    monkeypatch.setattr(curves, "torus_pair", lambda mu: None)  # as if the pair were off the circle
+    model = fold_torus_model()
+    (lpc,) = outer_cycle("mu", -1.5, -0.1, up=False).special_of("LPC")
+    plane = CurvePlane(["mu", "nu"], [(-1.5, 0.0), (-0.5, 1.5)])
+    fold = cycle_bifurcation_curve(model, outer_cycle("mu", -1.5, -0.1, False), lpc, plane, CURVE_STEPS)
+    assert not fold.special_of("LPNS")
+    (note,) = [n for n in fold.notes if n.startswith("LPNS zero")]
+    nu = float(note.split("nu = ")[1].split(" ")[0].rstrip(":"))
+    assert nu == pytest.approx(A, abs=1e-6) and "interpolated (the corrector failed)" in note
