@@ -53,6 +53,7 @@ LEGEND_LABELS = {
 }
 UNLABELLED_MARKERS = ("EP",)  # end points are not drawn: every branch has two
 OTHER_MARKER = {"marker": "P", "color": "black", "markersize": 6}  # types Table 3 does not name
+LEGEND_ROWS = 8  # a legend of more entries is set in two columns
 
 
 def scale_factor(scale: Scale) -> float:
@@ -190,7 +191,9 @@ def plot_bifurcation(
         keys = sorted(shown, key=lambda key: order.index(key) if key in order else len(order))
         earlier = dict(zip(*reversed(ax.get_legend_handles_labels()), strict=True))  # drawn beneath
         handles = [*earlier.values(), *(_legend_handle(key) for key in keys)]
-        ax.legend(handles=handles, fontsize="small", loc="best")
+        many = len(handles) > LEGEND_ROWS  # two narrow columns rather than one tall one
+        size, columns = ("x-small", 2) if many else ("small", 1)
+        ax.legend(handles=handles, fontsize=size, ncols=columns, loc="best")
     ax.set_xlabel(_label(x, x_scale))
     ax.set_ylabel(_label(y, scale))
     return ax
