@@ -82,9 +82,11 @@ _EXPORTS = {
     # studies and results
     "load_problem_file": "studies.problem_file",
     "run_problem": "studies.run",
+    "replot": "studies.replot",
     "load_study": "studies.grid",
     "unsafe_region": "studies.unsafe",
     "UnsafeRegion": "studies.unsafe",
+    "outline": "studies.unsafe_outline",
     "read_results": "studies.io",
     "load_branches": "studies.io",
     # errors
