@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from support import DATA, MODELS
 
 from flutter_casadi.core.branch import Branch, Point, SpecialPoint
@@ -75,6 +77,49 @@ def test_outline_turns_from_one_curve_to_the_other_where_they_meet():
     (polygon,) = drawn.polygons  # its left edge, p = 0.5, on no curve: straight
     assert polygon[:, 0].min() == 0.5 and polygon.max(axis=0)[0] == 2.0
     assert outline(region).edges == [(0.0, 2.0, "straight")]
+
+
+slice_strategy = st.lists(
+    st.tuples(
+        st.lists(st.tuples(st.floats(0, 10), st.floats(0.01, 3)), max_size=3),  # (start, width)
+        st.one_of(st.none(), st.floats(0, 13)),  # the outer value, or none
+    ),
+    min_size=1,
+    max_size=6,
+)
+
+
+@given(slice_strategy)
+@settings(max_examples=60, deadline=None)
+def test_outline_without_curves_joins_the_slices_straight(table):
+    """Without curves: one polygon per pair of overlapping intervals of neighbouring slices (their
+    four ends) and a band per interval overlapping none; the outer boundary passes through every
+    slice's outer value in order, broken (NaN) where a slice has none."""
+    slices = []
+    for k, (pieces, outer) in enumerate(table):
+        intervals = union([(a, a + w) for a, w in pieces])
+        slices.append(
+            Slice(0.1 * k, intervals, [0.0] * len(intervals), outer=math.nan if outer is None else outer)
+        )
+    drawn = outline(UnsafeRegion("p", "q", "y", slices))
+    ends = {(x, s.value) for s in slices for i in s.intervals for x in i}
+    pairs = sum(
+        1
+        for a, b in zip(slices, slices[1:], strict=False)
+        for i in a.intervals
+        for j in b.intervals
+        if j[0] <= i[1] and j[1] >= i[0]
+    )
+    quads = [p for p in drawn.polygons if {tuple(v) for v in p} <= ends]
+    assert len(quads) == pairs and all(len(p) == 4 for p in drawn.polygons)
+    x, y = drawn.outer.T if len(drawn.outer) else (np.zeros(0), np.zeros(0))
+    finite = [(s.outer, s.value) for s in slices if np.isfinite(s.outer)]
+    assert [(a, b) for a, b in zip(x, y, strict=True) if np.isfinite(a)] == finite
+    assert all(how == "straight" for *_, how in drawn.edges)
+    joined = sum(
+        1 for a, b in zip(slices, slices[1:], strict=False) if np.isfinite(a.outer) and np.isfinite(b.outer)
+    )
+    assert len(drawn.edges) == joined
 
 
 def marked(curve, param: str, second: str) -> dict[float, float]:
