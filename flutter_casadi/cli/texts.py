@@ -86,7 +86,8 @@ COMMANDS = {  # name: (one-line help, description, epilog)
         "draw a problem file's figure again from its results, nothing recomputed",
         "Read the results directory DIR that 'run' wrote (default results/NAME/) and draw the panels of\n"
         "the problem file as it is now into DIR/NAME.png: a panel's limits, titles or layout changed\n"
-        "without running the analyses again. Simulations and sweeps are redrawn by 'run' only.",
+        "without running the analyses again. Simulations, sweeps and orbit profiles are redrawn by\n"
+        "'run' only.",
         "example (after a run: a panel changed, the figure drawn again in a second):\n"
         "  flutter-track run problems/fig04.toml -o out && flutter-track plot problems/fig04.toml -o out",
     ),

@@ -4,8 +4,9 @@
 analysis, the branches' and the analyses' arrays) and draws the panels of the problem file as it
 is now, so that a panel's limits, titles or layout change without rerunning a study of hours. An
 unsafe region's outline is drawn again along the curves its analysis names. Simulations and sweeps
-keep only part of their result on disk (no integrator statistics, no untracked eigenvectors): a
-panel that draws one is an :class:`InputError`, as is a panel whose analysis has no saved result.
+keep only part of their result on disk (no integrator statistics, no untracked eigenvectors), and
+orbit profiles are kept without their meshes: a panel that draws one of these is an
+:class:`InputError`, as is a panel whose analysis has no saved result.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from .unsafe import UnsafeRegion
 from .unsafe_outline import outline
 
 REDRAWN = (*BRANCH_KINDS, "unsafe", "map", "modes", "classification", "profile")
+PROFILES = ("orbits",)  # plots of orbit profiles, whose meshes are not kept on disk
 
 
 def replot(path: str | Path | ProblemFile, out_dir: str | Path | None = None) -> Path:
@@ -36,6 +38,12 @@ def replot(path: str | Path | ProblemFile, out_dir: str | Path | None = None) ->
 
     problem = path if isinstance(path, ProblemFile) else load_problem_file(path)
     out = Path(out_dir) if out_dir is not None else Path("results") / problem.name
+    for k, panel in enumerate(problem.panels):
+        if panel["plot"] in PROFILES:
+            raise InputError(
+                f"panel[{k}] ({panel['plot']}) draws orbit profiles, which are not kept on disk; "
+                "redraw it with flutter-track run"
+            )
     needed = list(dict.fromkeys(i for panel in problem.panels for i in panel["analysis"]))
     results = saved_results(problem, out, needed)
     figure = draw_problem_figure(problem, problem.panels, results, out)

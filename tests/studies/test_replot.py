@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from support import DATA, assert_one_line_error
 
+from flutter_casadi.errors import InputError
 from flutter_casadi.studies.problem_file import load_problem_file
 from flutter_casadi.studies.replot import replot, saved_results
 from flutter_casadi.studies.run import run_problem
@@ -49,3 +50,7 @@ def test_replot_refuses_what_is_not_on_disk(cli, tmp_path):
     assert_one_line_error(cli("plot", problem, "-o", out), "analysis 's'", "not kept whole")
     assert_one_line_error(cli("plot", BAUTIN, "-o", out), "no saved result of analysis 'unsafe'")
     assert np.load(out / "simulate_s.npz")["t"].size > 0  # the run's own results untouched
+    problem = load_problem_file(BAUTIN)
+    problem.panels[0]["plot"] = "orbits"
+    with pytest.raises(InputError, match=r"panel\[0\] \(orbits\) draws orbit profiles"):
+        replot(problem, out)
