@@ -110,6 +110,15 @@ def outline(region: Any, curves: Mapping[str, Sequence[Branch]] | None = None) -
     sx = (max(ends) - min(ends)) or 1.0
     sy = (max(ys) - min(ys)) or 1.0
     frame = _Frame(min(ends), sx, min(ys), sy)
+    outer, edges = _outer_boundary(slices, lines, frame)
+    return Outline(_polygons(slices, lines, frame), outer, edges)
+
+
+def _polygons(slices: Sequence[Any], lines: Sequence[Curve], frame: _Frame) -> list[np.ndarray]:
+    """One polygon per pair of overlapping intervals of neighbouring slices (left edge up, right
+    edge down), a band about its slice for an interval overlapping none."""
+    ys = np.array([s.value for s in slices])
+    gaps = np.abs(np.diff(ys))
     polygons = []
     for k, s in enumerate(slices):
         for lo, hi in s.intervals:
@@ -126,10 +135,17 @@ def outline(region: Any, curves: Mapping[str, Sequence[Branch]] | None = None) -
                     right, _ = edge((phi, slices[n].value), (hi, s.value), lines, frame)
                     polygons.append(np.vstack([left, right]))
             if not partners:
-                gaps = np.abs(np.diff(ys))
                 half = BAND * gaps.min() if gaps.size else 0.01 * (1 + abs(s.value))
-                band = [s.value - half, s.value + half]
-                polygons.append(np.array([[lo, band[0]], [hi, band[0]], [hi, band[1]], [lo, band[1]]]))
+                y0, y1 = s.value - half, s.value + half
+                polygons.append(np.array([[lo, y0], [hi, y0], [hi, y1], [lo, y1]]))
+    return polygons
+
+
+def _outer_boundary(
+    slices: Sequence[Any], lines: Sequence[Curve], frame: _Frame
+) -> tuple[np.ndarray, list[tuple[float, float, str]]]:
+    """The polyline through the slices' outer values, each edge drawn by :func:`edge`, NaN rows
+    where a slice has none; and how each edge was drawn."""
     rows: list[np.ndarray] = []
     edges: list[tuple[float, float, str]] = []
     for prev, s in zip([None, *slices], slices, strict=False):
@@ -143,8 +159,7 @@ def outline(region: Any, curves: Mapping[str, Sequence[Branch]] | None = None) -
         if rows:
             rows.append(np.full((1, 2), np.nan))
         rows.append(np.array([[s.outer, s.value]]))
-    outer = np.vstack(rows) if rows else np.zeros((0, 2))
-    return Outline(polygons, outer, edges)
+    return (np.vstack(rows) if rows else np.zeros((0, 2))), edges
 
 
 def edge(
@@ -160,7 +175,7 @@ def edge(
             if ca is cb:
                 arc = _arc(ca.xy, ta, tb)
                 if _within(arc[:, 1], band, frame):
-                    cost = float(np.sum(np.hypot(*np.diff(frame(arc), axis=0).T)))
+                    cost = _length(arc, frame)
                     if best is None or cost < best[0]:
                         best = (cost, arc, f"along {ca.name}")
                 continue
@@ -169,7 +184,7 @@ def edge(
                 gap, ja, jb, point = met
                 path = np.vstack([_arc(ca.xy, ta, ja), [point], _arc(cb.xy, jb, tb)])
                 how = f"along {ca.name} then {cb.name} from ({point[0]:.7g}, {point[1]:.7g})"
-                cost = float(np.sum(np.hypot(*np.diff(frame(path), axis=0).T))) + gap
+                cost = _length(path, frame) + gap
                 if best is None or cost < best[0]:
                     best = (cost, path, how)
     if best is None:
@@ -177,6 +192,10 @@ def edge(
     path = best[1]
     path[0], path[-1] = a, b  # the slices' own located values at the ends
     return path, best[2]
+
+
+def _length(path: np.ndarray, frame: _Frame) -> float:
+    return float(np.sum(np.hypot(*np.diff(frame(path), axis=0).T)))
 
 
 def _crossings(curves: Sequence[Curve], end: tuple[float, float], frame: _Frame) -> list[tuple[Curve, float]]:
