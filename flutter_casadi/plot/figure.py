@@ -55,6 +55,7 @@ def _bifurcation(fig, spec, panel, analyses, results) -> list[Axes]:
             plot_unsafe_region(result, ax=ax, x_scale=scale_factor(panel["x_scale"]))
     drawn = [(a, r) for a, r in zip(analyses, results, strict=True) if a.kind not in ("map", "unsafe")]
     branches = [b for _, result in drawn for b in result]
+    branches += [b for a, r in zip(analyses, results, strict=True) if a.kind == "unsafe" for b in r.curves]
     first = drawn[0][0] if drawn else analyses[0]
     if first.kind == "map":
         x_default, y_default = first.options["x"], first.options["y"]

@@ -24,6 +24,17 @@ from ..core.scales import to_internal
 from ..model.library import load_model
 from ..model.ode import Model
 from .problem_file import Analysis, ProblemFile
+from .schema import BRANCH_KINDS
+
+TRACED = ("HB", "LP", "BP", "LPC", "PD", "NS", "HOM")  # the special points an unsafe analysis traces
+
+
+def branches_of(kind: str, result: Any) -> list[Branch]:
+    """The branches of an analysis's result: a continuation's or a curve's, an unsafe region's
+    traced curves; none of the other kinds."""
+    if kind in BRANCH_KINDS:
+        return list(result)
+    return list(result.curves) if kind == "unsafe" else []
 
 
 def settings_for(
@@ -257,7 +268,7 @@ def run_analysis(
         template = problem.analysis(o["simulation"])
         return classification(model, template.params, template.options, o["param"], o["values"])
     if analysis.kind == "unsafe":
-        return run_unsafe(problem, analysis, progress, results)
+        return run_unsafe(problem, analysis, progress, results, first_id)
     lo, hi = o["range"]
     if analysis.kind == "segmented":
         return run_segmented(problem, analysis, first_id)
@@ -321,14 +332,20 @@ def run_segmented(problem: ProblemFile, analysis: Analysis, first_id: int = 0) -
 
 
 def run_unsafe(
-    problem: ProblemFile, analysis: Analysis, progress: bool = False, results: Mapping[str, Any] | None = None
+    problem: ProblemFile,
+    analysis: Analysis,
+    progress: bool = False,
+    results: Mapping[str, Any] | None = None,
+    first_id: int = 0,
 ) -> Any:
     """An unsafe analysis: the :class:`~.unsafe.UnsafeRegion` from its source's diagram at each of its
     values of the second parameter (the source's own result where the value is the source's own).
 
     Each diagram is the source continuation with the second parameter set, and with the parameters
-    the unsafe analysis sets beyond the file's (e/d, say) on top of the source's. The region's
-    outline follows the curves of the earlier curve analyses its ``curves`` names.
+    the unsafe analysis sets beyond the file's (e/d, say) on top of the source's. With ``trace``
+    the special points ending the unsafe intervals of the source's own diagram are continued in the
+    two parameters (:func:`traced_curves`, ids from ``first_id``). The region's outline follows
+    those curves and the curves of the earlier curve analyses its ``curves`` names.
     """
     from .unsafe import unsafe_region
     from .unsafe_outline import outline
@@ -339,15 +356,53 @@ def run_unsafe(
     second = o["second"]
     done = (results or {}).get(source.id) if not own else None
     at = base.get(second, problem.model.params[second])
+    kept = {at: done} if done is not None else {}
 
     def diagram(value: float) -> list[Branch]:
-        if done is not None and value == at:
-            return done
-        return run_analysis(problem, replace(source, params={**base, second: value}), progress)
+        if value not in kept:
+            branches = run_analysis(problem, replace(source, params={**base, second: value}), progress)
+            if value != at:
+                return branches
+            kept[value] = branches
+        return kept[value]
 
     region = unsafe_region(diagram, o["values"], source.options["param"], second, o["amplitude"], progress)
-    region.outline = outline(region, {name: (results or {}).get(name, []) for name in o["curves"]})
+    if o["trace"] and not region.interrupted:
+        region.curves = traced_curves(problem.model, source, diagram(at), region, progress, first_id)
+    named = {name: (results or {}).get(name, []) for name in o["curves"]}
+    named |= {f"{c.kind} curve {c.id}": [c] for c in region.curves}
+    region.outline = outline(region, named)
     return region
+
+
+def traced_curves(
+    model: Model, source: Analysis, branches: Sequence[Branch], region: Any, progress: bool, first_id: int
+) -> list[Branch]:
+    """The special points that end an unsafe interval on ``branches`` (the source's own diagram, at
+    its own value of the second parameter) continued in (param, second) by :func:`run_curves`: the
+    first parameter over the source's range, the second over the region's values and a tenth of
+    their span beyond, UZ at each value."""
+    from .unsafe import region_slice
+
+    param, second = region.param, region.second
+    value = float(branches[0].params[second]) if branches else float("nan")
+    ends = {
+        x for lo, hi in region_slice(branches, param, value, region.amplitude).intervals for x in (lo, hi)
+    }
+
+    def ending(sp: SpecialPoint) -> bool:
+        return any(abs(sp.params[param] - x) <= 1e-9 * (1 + abs(x)) for x in ends)
+
+    ending_only = [replace(b, special=[sp for sp in b.special if ending(sp)]) for b in branches]
+    values = region.values
+    margin = 0.1 * (np.ptp(values) or abs(values[0]) or 1.0)
+    plane = CurvePlane(
+        (param, second),
+        (tuple(source.options["range"]), (values.min() - margin, values.max() + margin)),
+        (source.options["scale"], "linear"),
+        tuple(values),
+    )
+    return run_curves(model, ending_only, TRACED, plane, None, progress, first_id)
 
 
 def simulation(model: Model, params: Mapping[str, float], o: Mapping[str, Any]) -> Any:

@@ -194,7 +194,7 @@ def execute(job: Job) -> Outcome:
     Any exception of a job becomes status ``failed`` with a one-line reason (what finished before it
     is kept); an interrupted continuation raises :class:`KeyboardInterrupt` (not a result).
     """
-    from .analyses import run_analysis
+    from .analyses import branches_of, run_analysis
 
     start, results = time.perf_counter(), {}
     try:
@@ -203,7 +203,7 @@ def execute(job: Job) -> Outcome:
         next_id = 0
         for analysis in job.analyses:
             result = run_analysis(problem, analysis, False, next_id, results)
-            branches = result if isinstance(result, list) else []
+            branches = branches_of(analysis.kind, result)
             if interrupt.stopping(branches) or getattr(result, "interrupted", False):
                 raise KeyboardInterrupt
             results[analysis.id] = result

@@ -97,12 +97,13 @@ def _rebuilt(
         grid = (record["x"], saved["x_values"], record["y"], saved["y_values"], saved["codes"])
         return StabilityMap(*grid, curves)
     region = UnsafeRegion.from_record(record)
+    region.curves = [branches[i] for i in record.get("branches", [])]
     curves = {}
     for name in analysis.options["curves"]:
         if name not in records:
             raise _missing(out, name, "curve")
         curves[name] = [branches[i] for i in records[name]["branches"]]
-    region.outline = outline(region, curves)
+    region.outline = outline(region, {**curves, **{f"{c.kind} curve {c.id}": [c] for c in region.curves}})
     return region
 
 

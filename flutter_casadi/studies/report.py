@@ -73,16 +73,12 @@ def write_markdown(
                 what = f"segmented (hybrid) periodic orbits in {param}"
             else:
                 param, what = analysis.options["param"], f"equilibria in {analysis.options['param']}"
-            lines += [f"## {analysis.id}: {what}", ""]
-            lines += [
-                format_table(special_point_rows(result, param, second=_second(analysis)), markdown=True),
-                "",
-            ]
-            lines += [f"- branch {b.id}: {b.n_points} points, {b.stop_reason or 'done'}" for b in result] + [
-                ""
-            ]
+            lines += branch_lines(f"{analysis.id}: {what}", result, param, _second(analysis))
         elif analysis.kind == "unsafe" and result is not None:
             lines += unsafe_lines(analysis, result)
+            if result.curves:
+                what = f"{analysis.id}: the curves it traced in ({result.param}, {result.second})"
+                lines += branch_lines(what, result.curves, result.param, result.second)
         elif analysis.kind == "sweep" and result is not None:
             lines += [f"## {analysis.id}: eigenvalue crossings in {result.param}", ""]
             crossings = next(r["crossings"] for r in records if r["id"] == analysis.id)
@@ -103,6 +99,13 @@ def write_markdown(
     path = out / "summary.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def branch_lines(title: str, branches: Sequence[Branch], param: str, second: str | None) -> list[str]:
+    """A section of branches: their special points as a table, then each branch's length and ends."""
+    table = format_table(special_point_rows(branches, param, second=second), markdown=True)
+    ends = [f"- branch {b.id}: {b.n_points} points, {b.stop_reason or 'done'}" for b in branches]
+    return [f"## {title}", "", table, "", *ends, ""]
 
 
 def unsafe_lines(analysis: Analysis, region: Any) -> list[str]:

@@ -26,7 +26,7 @@ from ..core import interrupt
 from ..model.ode import Model
 from ..model.stiffness import atan_freeplay, atan_freeplay_slope_at_zero
 from . import io
-from .analyses import run_analysis
+from .analyses import branches_of, run_analysis
 from .problem_file import Analysis, ProblemFile, load_problem_file
 from .report import write_markdown
 from .schema import BRANCH_KINDS
@@ -92,7 +92,10 @@ def save_analysis(out_dir: Path, model: Model, analysis: Analysis, result: Any) 
                 "motions": motions}  # fmt: skip
     if analysis.kind == "unsafe":
         io.write_arrays(out_dir, name, result.arrays())
-        return {**record, "arrays": name, **io.jsonable(result.record())}
+        for b in result.curves:  # the curves it traced
+            io.write_branch(out_dir, b, model, extra={"analysis": analysis.id})
+        traced = {"branches": [b.id for b in result.curves]}
+        return {**record, "arrays": name, **io.jsonable(result.record()), **traced}
     if analysis.kind == "modes":
         arrays = {"eigenvalues": result.eigenvalues, "vectors": result.vectors}
         io.write_arrays(out_dir, name, {**arrays, "frequency": result.frequency, "damping": result.damping})
@@ -171,7 +174,7 @@ def run_problem(
                     io.write_json(out / MONODROMY, monodromies)
                     records[analysis.id]["monodromy"] = MONODROMY
                 io.update_summary(out, analyses=list(records.values()))
-                branches = result if analysis.kind in BRANCH_KINDS else ()
+                branches = branches_of(analysis.kind, result)
                 next_id += len(branches)
                 stopped = interrupt.stopping(branches) or (analysis.kind == "unsafe" and result.interrupted)
                 if stopped:

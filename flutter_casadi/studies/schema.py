@@ -427,6 +427,12 @@ KINDS: dict[str, dict[str, Key]] = {
             "earlier curve analyses in (param, second) whose curves the region's edges follow",
             default=[],
         ),
+        "trace": Key(
+            _boolean,
+            "continue in (param, second), over the values' span, every special point that ends an "
+            "unsafe interval of the source's own diagram, and draw the edges along those curves too",
+            default=False,
+        ),
     },
 }
 PANEL = {

@@ -94,7 +94,8 @@ class UnsafeRegion:
     """The unsafe region of a model in ``(param, second)``: one :class:`Slice` per value of
     ``second``, amplitudes those of the state ``amplitude``; ``interrupted`` if a signal stopped it;
     ``outline`` its polygons and outer boundary (:func:`~.unsafe_outline.outline`; the slices
-    joined straight unless drawn along curves)."""
+    joined straight unless drawn along curves); ``curves`` the two-parameter curves it traced
+    (:func:`~.analyses.run_unsafe` with ``trace``), saved as branches of their own."""
 
     param: str
     second: str
@@ -102,6 +103,7 @@ class UnsafeRegion:
     slices: list[Slice]
     interrupted: bool = False
     outline: Outline | None = None
+    curves: list[Branch] = field(default_factory=list)
 
     @property
     def values(self) -> np.ndarray:

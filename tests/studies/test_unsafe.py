@@ -210,3 +210,34 @@ def test_unsafe_region_over_a_study_grid(tmp_path):
         summary = json.loads((tmp_path / "study" / "jobs" / job.key / "summary.json").read_text())
         region = UnsafeRegion.from_record(next(a for a in summary["analyses"] if a["kind"] == "unsafe"))
         assert [s.intervals[0][0] for s in region.slices] == pytest.approx([-(b**2) / 4 for b in BETAS])
+
+
+def test_trace_continues_the_points_that_end_the_region(tmp_path):
+    """With trace = true and no curve analyses named, the unsafe analysis itself continues the
+    special points ending its interval on the source's diagram: the Hopf line mu = 0 and the fold
+    curve mu = -beta^2/4 (closed forms), saved as branches of its own, and draws the outer boundary
+    along the fold curve; the figure draws again from disk with them."""
+    from flutter_casadi.studies.problem_file import load_problem_file
+    from flutter_casadi.studies.replot import saved_results
+
+    problem = load_problem_file(BAUTIN)
+    unsafe = problem.analysis("unsafe")
+    unsafe.options |= {"curves": [], "trace": True}
+    result = run_problem(problem, tmp_path / "out")
+    region = result.results["unsafe"]
+    by_kind = {c.kind: c for c in region.curves}
+    assert sorted(by_kind) == ["HB", "LPC"]
+    beta = by_kind["LPC"].column("beta")
+    assert by_kind["LPC"].column("mu") == pytest.approx(-(beta**2) / 4, abs=1e-8)
+    assert np.max(np.abs(by_kind["HB"].column("mu"))) < 1e-9
+    assert beta.min() < BETAS[0] and beta.max() > BETAS[-1]  # over the values' span and beyond
+    x, b = region.outline.outer.T
+    assert x == pytest.approx(-(b**2) / 4, abs=1e-9) and len(b) > 4 * len(BETAS)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    record = next(a for a in summary["analyses"] if a["id"] == "unsafe")
+    ids = [b["id"] for b in summary["branches"]]
+    assert len(set(ids)) == len(ids) and set(record["branches"]) == {c.id for c in region.curves}
+    assert {b["analysis"] for b in summary["branches"] if b["id"] in record["branches"]} == {"unsafe"}
+    again = saved_results(problem, tmp_path / "out", ["unsafe"])["unsafe"]
+    assert [c.n_points for c in again.curves] == [c.n_points for c in region.curves]
+    assert again.outline.outer == pytest.approx(region.outline.outer, abs=1e-15)
