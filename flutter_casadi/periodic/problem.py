@@ -79,6 +79,10 @@ VERTICAL = 1e-9  # a family whose parameter moved less than this (relative) whil
 # another point (at a fold the orbit moves much more than the parameter under a refinement: 5e-3 was
 # seen where the fold's parameter moved 1e-5)
 REFINED_REACH = 0.05
+# a location whose orbit's estimated mesh error is this many times the mesh tolerance, and which is not
+# located again on a finer mesh, is a solution of the discretisation only (figure 14's fold at
+# K_psi = 0.18 from a long step: error 6.5e-4 against 1e-6, its K_theta 4.3e-5 off): the next start
+UNRESOLVED = 100.0
 # collocation systems a problem keeps (the most recently used): the branch's mesh size and the one a
 # location switches to and back from (on_mesh); each holds patterns of its size (25 MB at NTST 80 for
 # 18 states), and a family's adaptations and its special points' refinements meet a dozen sizes
@@ -592,21 +596,31 @@ class PeriodicProblem(ContinuationProblem):
         location on the branch's mesh (and a bound on the refined one's). Newton starts from ``z``'s
         eigenfunction interpolated, then from one computed afresh on the finer mesh (near a second
         close special point of its kind, as at twin folds, the interpolated one can lead Newton to
-        that one); a solution whose period moved by more than :data:`REFINED_REACH` is another
-        point. None without ``mesh_tol`` or where neither start gives the point."""
-        x, old = z[: self.layout.size], self.mesh
+        that one). None without ``mesh_tol`` or where neither start gives the point
+        (:meth:`_located_on_finer_mesh`)."""
+        x, system = z[: self.layout.size], self.defining_system(name)
         refined = self._refined_mesh(x)
+        if refined is None:
+            return None
+        aux = system.aux_on_mesh(z[system.aux], self.mesh, refined[0])
+        return self._located_on_finer_mesh(name, x, refined, (aux, None))
+
+    def _located_on_finer_mesh(
+        self, name: str, x: np.ndarray, refined: tuple[Mesh, np.ndarray] | None, starts: Sequence
+    ) -> tuple[Mesh, np.ndarray, float] | None:
+        """``name`` located on ``refined`` (a finer mesh and orbit ``x``'s profile on it) from ``x``,
+        with each of the eigenfunctions ``starts`` in turn (None: computed afresh): ``(mesh, orbit,
+        |its parameter - x's|)``; a solution whose period moved by more than :data:`REFINED_REACH`
+        from ``x``'s is another point. None if there is no finer mesh or no start gives one."""
         if refined is None:
             return None
         mesh, profile = refined
         tail = x[self.layout.period :]
-        system = self.defining_system(name)
-        aux = system.aux_on_mesh(z[system.aux], old, mesh)
         with self.on_mesh(mesh):
             guess = self.layout.pack(profile, *tail)
             self.reference = profile.copy()
             params = self.model.parameter_vector(self.params)
-            for start in (aux, None):
+            for start in starts:
                 try:
                     z = self.defining_system(name).locate(guess, mesh, params, self.reference, start,
                                                           REFINED_ITERATIONS)  # fmt: skip
@@ -719,6 +733,21 @@ class PeriodicProblem(ContinuationProblem):
                 event.data["started_from"] = how
                 return event
             failures.append(f"from the {how}: {why}")
+        for how, x in (("point before", ua), ("point after", ub)):  # resolved orbits, on a finer mesh
+            found = self._located_on_finer_mesh(name, x, self._refined_mesh(x), (None,))
+            if found is None:
+                failures.append(f"from the {how} on a finer mesh: no convergence")
+                continue
+            mesh, orbit, _ = found
+            with self.on_mesh(mesh):
+                lam, period = float(orbit[self.parameter_index]), float(orbit[self.layout.period])
+            if any(k == name and abs(lam - a) < 1e-6 * (1 + abs(lam)) and abs(period - T) < 1e-6 * period
+                   for k, a, T in self._located):  # fmt: skip
+                failures.append(f"from the {how} on a finer mesh: the {name} located before")
+                continue
+            self._located.append((name, lam, period))
+            data = {"started_from": f"{how} on a finer mesh", "refined": (mesh, orbit, np.nan)}
+            return Event(name, x, True, data)  # its only location: no error estimate
         crossed = name == "LPC" or (name == "NS" and _pair_crossed(before.spectrum, after.spectrum))
         if crossed and between is not None and not self._shrunk(between, ua, ub):
             # LPC: the tangent's parameter component changed sign, a fold whatever its system does (on
@@ -811,7 +840,13 @@ class PeriodicProblem(ContinuationProblem):
                     False,
                 )
             data = {"angle": theta, "k": float(np.cos(theta))}
-        return *self._event(name, x, data, self._refined_location(name, z)), False
+        refined = self._refined_location(name, z)
+        if refined is None and self.mesh_tol is not None:
+            error = float(np.max(self.interval_errors(x)))
+            if error > UNRESOLVED * self.mesh_tol:
+                why = f"its orbit is not resolved on this mesh (error {error:.2g}) nor located on a finer one"
+                return None, why, False
+        return *self._event(name, x, data, refined), False
 
     def _event(self, name: str, x: np.ndarray, data: dict, refined) -> tuple[Event | None, str]:
         """The located point ``x`` of ``name`` as an event (with its location on a refined mesh, if any),

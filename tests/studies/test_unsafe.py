@@ -179,7 +179,8 @@ def test_basic_freeplay_outer_boundary_is_F1(tmp_path):
     one-parameter diagram) is the point of the two-parameter curve F1' at that K_psi, to 1e-6; from
     the fold's cycle a simulation just inside the boundary settles on the LCO, just outside decays."""
     result = run_problem(DATA / "fig14_unsafe_reduced.toml", tmp_path / "out")
-    region, curves = result.results["unsafe"], [*result.results["F1"], *result.results["F1-upper"]]
+    region = result.results["unsafe"]
+    curves = [c for name in ("F1", "F1-upper", "F1-mid") for c in result.results[name]]
     on_curve = {k: v for c in curves for k, v in marked(c, "K_theta", "K_psi").items()}
     cycles = {round(sp.params["K_psi"], 12): sp.state for c in curves for sp in c.special if sp.type == "UZ"}
     assert sorted(on_curve) == pytest.approx([s.value for s in region.slices])
