@@ -741,6 +741,12 @@ class PeriodicProblem(ContinuationProblem):
             mesh, orbit, _ = found
             with self.on_mesh(mesh):
                 lam, period = float(orbit[self.parameter_index]), float(orbit[self.layout.period])
+            bracket = sorted(float(u[self.layout.period]) for u in (ua, ub))
+            if not bracket[0] <= period <= bracket[1]:  # not between the two points: another one
+                failures.append(
+                    f"from the {how} on a finer mesh: a point outside the step (T = {period:.8g})"
+                )
+                continue
             if any(k == name and abs(lam - a) < 1e-6 * (1 + abs(lam)) and abs(period - T) < 1e-6 * period
                    for k, a, T in self._located):  # fmt: skip
                 failures.append(f"from the {how} on a finer mesh: the {name} located before")
