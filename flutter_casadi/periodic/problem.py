@@ -733,27 +733,9 @@ class PeriodicProblem(ContinuationProblem):
                 event.data["started_from"] = how
                 return event
             failures.append(f"from the {how}: {why}")
-        for how, x in (("point before", ua), ("point after", ub)):  # resolved orbits, on a finer mesh
-            found = self._located_on_finer_mesh(name, x, self._refined_mesh(x), (None,))
-            if found is None:
-                failures.append(f"from the {how} on a finer mesh: no convergence")
-                continue
-            mesh, orbit, _ = found
-            with self.on_mesh(mesh):
-                lam, period = float(orbit[self.parameter_index]), float(orbit[self.layout.period])
-            bracket = sorted(float(u[self.layout.period]) for u in (ua, ub))
-            if not bracket[0] <= period <= bracket[1]:  # not between the two points: another one
-                failures.append(
-                    f"from the {how} on a finer mesh: a point outside the step (T = {period:.8g})"
-                )
-                continue
-            if any(k == name and abs(lam - a) < 1e-6 * (1 + abs(lam)) and abs(period - T) < 1e-6 * period
-                   for k, a, T in self._located):  # fmt: skip
-                failures.append(f"from the {how} on a finer mesh: the {name} located before")
-                continue
-            self._located.append((name, lam, period))
-            data = {"started_from": f"{how} on a finer mesh", "refined": (mesh, orbit, np.nan)}
-            return Event(name, x, True, data)  # its only location: no error estimate
+        event = self._located_beside(name, ua, ub, failures)
+        if event is not None:
+            return event
         crossed = name == "LPC" or (name == "NS" and _pair_crossed(before.spectrum, after.spectrum))
         if crossed and between is not None and not self._shrunk(between, ua, ub):
             # LPC: the tangent's parameter component changed sign, a fold whatever its system does (on
@@ -854,16 +836,43 @@ class PeriodicProblem(ContinuationProblem):
                 return None, why, False
         return *self._event(name, x, data, refined), False
 
+    def _located_before(self, name: str, lam: float, period: float) -> bool:
+        """Whether ``name`` was located before at this (internal) parameter and period, to 1e-6."""
+        return any(
+            kind == name and abs(lam - a) < 1e-6 * (1 + abs(lam)) and abs(period - T) < 1e-6 * period
+            for kind, a, T in self._located
+        )
+
+    def _located_beside(self, name: str, ua: np.ndarray, ub: np.ndarray, failures: list[str]) -> Event | None:
+        """The last start: ``name`` located on the finer mesh adapted to each of the branch's own
+        (resolved) orbits ``ua``, ``ub`` in turn (:meth:`_located_on_finer_mesh`), between them in
+        period and not located before; its only location, so without an error estimate. Why each
+        start failed is added to ``failures``."""
+        bracket = sorted(float(u[self.layout.period]) for u in (ua, ub))
+        for how, x in (("point before", ua), ("point after", ub)):
+            found = self._located_on_finer_mesh(name, x, self._refined_mesh(x), (None,))
+            if found is None:
+                failures.append(f"from the {how} on a finer mesh: no convergence")
+                continue
+            mesh, orbit, _ = found
+            with self.on_mesh(mesh):
+                lam, period = float(orbit[self.parameter_index]), float(orbit[self.layout.period])
+            if not bracket[0] <= period <= bracket[1]:
+                failures.append(f"from the {how} on a finer mesh: a point outside the step, T = {period:.8g}")
+            elif self._located_before(name, lam, period):
+                failures.append(f"from the {how} on a finer mesh: the {name} located before")
+            else:
+                self._located.append((name, lam, period))
+                data = {"started_from": f"{how} on a finer mesh", "refined": (mesh, orbit, np.nan)}
+                return Event(name, x, True, data)
+        return None
+
     def _event(self, name: str, x: np.ndarray, data: dict, refined) -> tuple[Event | None, str]:
         """The located point ``x`` of ``name`` as an event (with its location on a refined mesh, if any),
         or why not: the same point located before (on another mesh, moved by its discretisation error)."""
         lam, T = x[self.parameter_index], x[self.layout.period]
-        for kind, lam_, T_ in self._located:
-            if kind == name and abs(lam - lam_) < 1e-6 * (1 + abs(lam)) and abs(T - T_) < 1e-6 * T:
-                return (
-                    None,
-                    f"the {name} located before at {self.parameters[0]} = {self.natural(x):.10g} again",
-                )
+        if self._located_before(name, lam, T):
+            return None, f"the {name} located before at {self.parameters[0]} = {self.natural(x):.10g} again"
         if refined is not None:
             data["refined"] = refined
             if name == "BPC" and self.is_vertical():
