@@ -348,7 +348,6 @@ def run_unsafe(
     those curves and the curves of the earlier curve analyses its ``curves`` names.
     """
     from .unsafe import unsafe_region
-    from .unsafe_outline import outline
 
     o, source = analysis.options, problem.analysis(analysis.options["source"])
     own = {k: v for k, v in analysis.params.items() if v not in (problem.params.get(k), source.params.get(k))}
@@ -369,9 +368,7 @@ def run_unsafe(
     region = unsafe_region(diagram, o["values"], source.options["param"], second, o["amplitude"], progress)
     if o["trace"] and not region.interrupted:
         region.curves = traced_curves(problem.model, source, diagram(at), region, progress, first_id)
-    named = {name: (results or {}).get(name, []) for name in o["curves"]}
-    named |= {f"{c.kind} curve {c.id}": [c] for c in region.curves}
-    region.outline = outline(region, named)
+    region.draw_outline({name: (results or {}).get(name, []) for name in o["curves"]})
     return region
 
 

@@ -25,7 +25,6 @@ from . import io
 from .problem_file import Analysis, ProblemFile, load_problem_file
 from .schema import BRANCH_KINDS
 from .unsafe import UnsafeRegion
-from .unsafe_outline import outline
 
 REDRAWN = (*BRANCH_KINDS, "unsafe", "map", "modes", "classification", "profile")
 PROFILES = ("orbits",)  # plots of orbit profiles, whose meshes are not kept on disk
@@ -103,7 +102,7 @@ def _rebuilt(
         if name not in records:
             raise _missing(out, name, "curve")
         curves[name] = [branches[i] for i in records[name]["branches"]]
-    region.outline = outline(region, {**curves, **{f"{c.kind} curve {c.id}": [c] for c in region.curves}})
+    region.draw_outline(curves)
     return region
 
 

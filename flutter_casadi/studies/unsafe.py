@@ -29,7 +29,7 @@ two-parameter curves of the special points that bound them.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -104,6 +104,12 @@ class UnsafeRegion:
     interrupted: bool = False
     outline: Outline | None = None
     curves: list[Branch] = field(default_factory=list)
+
+    def draw_outline(self, curves: Mapping[str, Sequence[Branch]]) -> None:
+        """Set :attr:`outline` along ``curves`` (name -> the branches of a curve analysis) and along
+        the region's own traced :attr:`curves`."""
+        own = {f"{c.kind} curve {c.id}": [c] for c in self.curves}
+        self.outline = outline(self, {**curves, **own})
 
     @property
     def values(self) -> np.ndarray:
