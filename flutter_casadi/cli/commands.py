@@ -282,7 +282,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     problem = load_problem_file(args.problem)
     from ..studies.replot import replot
 
-    print(f"{problem.title}: wrote {replot(problem, args.output)}")
+    figure = replot(problem, args.output)
+    print(f"{problem.title}: wrote {figure} and {figure.with_name('summary.md')}")
     return 0
 
 

@@ -83,11 +83,11 @@ COMMANDS = {  # name: (one-line help, description, epilog)
         None,  # the problem-file schema, filled in by build_parser
     ),
     "plot": (
-        "draw a problem file's figure again from its results, nothing recomputed",
-        "Read the results directory DIR that 'run' wrote (default results/NAME/) and draw the panels of\n"
-        "the problem file as it is now into DIR/NAME.png: a panel's limits, titles or layout changed\n"
-        "without running the analyses again. Simulations, sweeps and orbit profiles are redrawn by\n"
-        "'run' only.",
+        "draw a problem file's figure and summary again from its results, nothing recomputed",
+        "Read the results directory DIR that 'run' wrote (default results/NAME/), draw the panels of\n"
+        "the problem file as it is now into DIR/NAME.png and write DIR/summary.md again: a panel's\n"
+        "limits, titles or layout changed without running the analyses again. Panels of simulations,\n"
+        "sweeps and orbit profiles are redrawn by 'run' only.",
         "example (after a run: a panel changed, the figure drawn again in a second):\n"
         "  flutter-track run problems/fig04.toml -o out && flutter-track plot problems/fig04.toml -o out",
     ),

@@ -1,9 +1,10 @@
-"""A problem's figure drawn again from its results directory, nothing recomputed.
+"""A problem's figure and summary drawn again from its results directory, nothing recomputed.
 
 :func:`replot` reads what :func:`~.run.run_problem` wrote (``summary.json`` with one record per
 analysis, the branches' and the analyses' arrays) and draws the panels of the problem file as it
-is now, so that a panel's limits, titles or layout change without rerunning a study of hours. An
-unsafe region's outline is drawn again along the curves its analysis names. Simulations and sweeps
+is now, so that a panel's limits, titles or layout change without rerunning a study of hours; it
+writes ``summary.md`` again from the same results. An unsafe region's outline is drawn again along
+the curves its analysis names. Simulations and sweeps
 keep only part of their result on disk (no integrator statistics, no untracked eigenvectors), and
 orbit profiles are kept without their meshes: a panel that draws one of these is an
 :class:`InputError`, as is a panel whose analysis has no saved result.
@@ -23,16 +24,19 @@ from ..linear.modes import Modes
 from ..linear.stability_map import Boundary, StabilityMap
 from . import io
 from .problem_file import Analysis, ProblemFile, load_problem_file
+from .report import write_markdown
 from .schema import BRANCH_KINDS
 from .unsafe import UnsafeRegion
 
 REDRAWN = (*BRANCH_KINDS, "unsafe", "map", "modes", "classification", "profile")
+TABLED = (*BRANCH_KINDS, "unsafe")  # what summary.md tables from results (the others: from records)
 PROFILES = ("orbits",)  # plots of orbit profiles, whose meshes are not kept on disk
 
 
 def replot(path: str | Path | ProblemFile, out_dir: str | Path | None = None) -> Path:
     """Draw the figure of the problem file at ``path`` from its results in ``out_dir`` (default
-    ``results/NAME/``) into ``out_dir/NAME.png``; return that path."""
+    ``results/NAME/``) into ``out_dir/NAME.png`` and write ``out_dir/summary.md`` again; return the
+    figure's path."""
     from .run import draw_problem_figure
 
     problem = path if isinstance(path, ProblemFile) else load_problem_file(path)
@@ -47,13 +51,16 @@ def replot(path: str | Path | ProblemFile, out_dir: str | Path | None = None) ->
     results = saved_results(problem, out, needed)
     figure = draw_problem_figure(problem, problem.panels, results, out)
     io.update_summary(out, plots=[figure.name])
+    records = _records(out)
+    tabled = [a.id for a in problem.analyses if a.kind in TABLED and a.id in records]
+    write_markdown(out, problem, saved_results(problem, out, tabled), list(records.values()))
     return figure
 
 
 def saved_results(problem: ProblemFile, out: Path, ids: list[str]) -> dict[str, Any]:
     """The results of the analyses ``ids`` of ``problem`` rebuilt from the directory ``out``."""
     branches = {b.id: b for b in io.load_branches(out)}  # a missing or unreadable summary: InputError
-    records = {r["id"]: r for r in json.loads((out / io.SUMMARY).read_text()).get("analyses", [])}
+    records = _records(out)
     results: dict[str, Any] = {}
     for name in ids:
         analysis = problem.analysis(name)
@@ -67,6 +74,10 @@ def saved_results(problem: ProblemFile, out: Path, ids: list[str]) -> dict[str, 
             )
         results[name] = _rebuilt(problem, analysis, records, out, branches)
     return results
+
+
+def _records(out: Path) -> dict[str, dict[str, Any]]:
+    return {r["id"]: r for r in json.loads((out / io.SUMMARY).read_text()).get("analyses", [])}
 
 
 def _rebuilt(

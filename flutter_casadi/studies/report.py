@@ -59,8 +59,10 @@ def format_table(rows: Sequence[Sequence[str]], markdown: bool = False) -> str:
 def write_markdown(
     out: Path, problem: ProblemFile, results: Mapping[str, Any], records: Sequence[Mapping[str, Any]]
 ) -> Path:
-    """``out/summary.md``: per continuation analysis, its special points; per sweep, its crossings;
-    per unsafe analysis, its intervals."""
+    """``out/summary.md``: per continuation analysis, its special points; per unsafe analysis, its
+    intervals (both from ``results``); per sweep, its crossings, per simulation, its Lyapunov
+    exponent and motion (both from the saved ``records``)."""
+    saved = {r["id"]: r for r in records}
     lines = [f"# {problem.title}", "", f"Problem file `{problem.path}`, model `{problem.model.name}`.", ""]
     for analysis in problem.analyses:
         result = results.get(analysis.id)
@@ -79,23 +81,14 @@ def write_markdown(
             if result.curves:
                 what = f"{analysis.id}: the curves it traced in ({result.param}, {result.second})"
                 lines += branch_lines(what, result.curves, result.param, result.second)
-        elif analysis.kind == "sweep" and result is not None:
-            lines += [f"## {analysis.id}: eigenvalue crossings in {result.param}", ""]
-            crossings = next(r["crossings"] for r in records if r["id"] == analysis.id)
-            rows = [["type", result.param, "omega", "mode"]]
-            rows += [[c["type"], f"{c['value']:.10g}", f"{c['omega']:.8g}", c["mode"]] for c in crossings]
+        elif analysis.kind == "sweep" and analysis.id in saved:
+            record = saved[analysis.id]
+            lines += [f"## {analysis.id}: eigenvalue crossings in {record['param']}", ""]
+            rows = [["type", record["param"], "omega", "mode"]]
+            rows += [[c["type"], f"{c['value']:.10g}", f"{c['omega']:.8g}", c["mode"]] for c in record["crossings"]]
             lines += [format_table(rows, markdown=True), ""]
-        elif analysis.kind == "simulate" and result is not None and result.derived:
-            lines += [f"## {analysis.id}: simulation, {analysis.options['t_end']:g} time units", ""]
-            estimate, motion = result.derived.get("lyapunov"), result.derived.get("motion")
-            if estimate is not None:
-                lines.append(f"- largest Lyapunov exponent {estimate.exponent:.4g} "
-                             f"(halves {estimate.halves[0]:.4g}, {estimate.halves[1]:.4g}; "
-                             f"resolution {estimate.resolution:.2g})")  # fmt: skip
-            if motion is not None:
-                points = f"{motion.section_points} distinct of {motion.crossings} section points"
-                lines.append(f"- motion: {motion.kind} ({points})")
-            lines.append("")
+        elif analysis.kind == "simulate" and analysis.id in saved:
+            lines += simulation_lines(analysis, saved[analysis.id])
     path = out / "summary.md"
     path.write_text("\n".join(lines))
     return path
@@ -126,6 +119,22 @@ def unsafe_lines(analysis: Analysis, region: Any) -> list[str]:
     lines += [f"- outer boundary, {q} from {lo:.6g} to {hi:.6g}: {how}" for lo, hi, how in edges]
     lines += [f"- {q} = {s.value:.6g}: {s.error}" for s in region.slices if s.error]
     return lines + (["- interrupted", ""] if region.interrupted else [""])
+
+
+def simulation_lines(analysis: Analysis, record: Mapping[str, Any]) -> list[str]:
+    """A simulation's largest Lyapunov exponent and its motion, from its saved record (none: no lines)."""
+    estimate, motion = record.get("lyapunov"), record.get("motion")
+    if estimate is None and motion is None:
+        return []
+    lines = [f"## {analysis.id}: simulation, {analysis.options['t_end']:g} time units", ""]
+    if estimate is not None:
+        halves = estimate["halves"]
+        lines.append(f"- largest Lyapunov exponent {estimate['exponent']:.4g} "
+                     f"(halves {halves[0]:.4g}, {halves[1]:.4g}; resolution {estimate['resolution']:.2g})")  # fmt: skip
+    if motion is not None:
+        points = f"{motion['section_points']} distinct of {motion['crossings']} section points"
+        lines.append(f"- motion: {motion['kind']} ({points})")
+    return [*lines, ""]
 
 
 def _values(xs: Sequence[float]) -> str:

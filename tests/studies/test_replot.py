@@ -1,5 +1,5 @@
-"""flutter-track plot: a problem's figure drawn again from its results directory, the results
-rebuilt as they were computed (the unsafe region's outline along its curves included), and the
+"""flutter-track plot: a problem's figure and summary.md drawn again from its results directory,
+the results rebuilt as they were computed (the unsafe region's outline along its curves included), and the
 analyses that cannot be redrawn refused in one line."""
 
 from __future__ import annotations
@@ -30,10 +30,14 @@ def test_replot_rebuilds_what_the_run_computed(cli, tmp_path):
     region = saved["unsafe"]
     assert region.outline.outer == pytest.approx(run.results["unsafe"].outline.outer, abs=1e-15)
     assert [s.intervals for s in region.slices] == [s.intervals for s in run.results["unsafe"].slices]
-    figure = out / "bautin_unsafe.png"
+    figure, summary = out / "bautin_unsafe.png", out / "summary.md"
+    written = summary.read_text()
+    assert "- outer boundary, beta from" in written
     figure.unlink()
+    summary.unlink()
     problem.panels[0]["xlim"] = [-0.25, 0.05]  # a panel changed: drawn without recomputing
     assert replot(problem, out) == figure and figure.stat().st_size > 10_000
+    assert summary.read_text() == written  # the summary written again from the same results
     figure.unlink()
     done = cli("plot", BAUTIN, "-o", out)
     assert done.code == 0 and figure.is_file() and str(figure) in done.out
