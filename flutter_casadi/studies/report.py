@@ -82,11 +82,7 @@ def write_markdown(
                 what = f"{analysis.id}: the curves it traced in ({result.param}, {result.second})"
                 lines += branch_lines(what, result.curves, result.param, result.second)
         elif analysis.kind == "sweep" and analysis.id in saved:
-            record = saved[analysis.id]
-            lines += [f"## {analysis.id}: eigenvalue crossings in {record['param']}", ""]
-            rows = [["type", record["param"], "omega", "mode"]]
-            rows += [[c["type"], f"{c['value']:.10g}", f"{c['omega']:.8g}", c["mode"]] for c in record["crossings"]]
-            lines += [format_table(rows, markdown=True), ""]
+            lines += sweep_lines(analysis, saved[analysis.id])
         elif analysis.kind == "simulate" and analysis.id in saved:
             lines += simulation_lines(analysis, saved[analysis.id])
     path = out / "summary.md"
@@ -121,6 +117,14 @@ def unsafe_lines(analysis: Analysis, region: Any) -> list[str]:
     return lines + (["- interrupted", ""] if region.interrupted else [""])
 
 
+def sweep_lines(analysis: Analysis, record: Mapping[str, Any]) -> list[str]:
+    """A sweep's eigenvalue crossings as a markdown table, from its saved record."""
+    rows = [["type", record["param"], "omega", "mode"]]
+    rows += [[c["type"], f"{c['value']:.10g}", f"{c['omega']:.8g}", c["mode"]] for c in record["crossings"]]
+    title = f"## {analysis.id}: eigenvalue crossings in {record['param']}"
+    return [title, "", format_table(rows, markdown=True), ""]
+
+
 def simulation_lines(analysis: Analysis, record: Mapping[str, Any]) -> list[str]:
     """A simulation's largest Lyapunov exponent and its motion, from its saved record (none: no lines)."""
     estimate, motion = record.get("lyapunov"), record.get("motion")
@@ -128,9 +132,9 @@ def simulation_lines(analysis: Analysis, record: Mapping[str, Any]) -> list[str]
         return []
     lines = [f"## {analysis.id}: simulation, {analysis.options['t_end']:g} time units", ""]
     if estimate is not None:
-        halves = estimate["halves"]
+        (first, second), resolution = estimate["halves"], estimate["resolution"]
         lines.append(f"- largest Lyapunov exponent {estimate['exponent']:.4g} "
-                     f"(halves {halves[0]:.4g}, {halves[1]:.4g}; resolution {estimate['resolution']:.2g})")  # fmt: skip
+                     f"(halves {first:.4g}, {second:.4g}; resolution {resolution:.2g})")  # fmt: skip
     if motion is not None:
         points = f"{motion['section_points']} distinct of {motion['crossings']} section points"
         lines.append(f"- motion: {motion['kind']} ({points})")

@@ -121,6 +121,7 @@ def test_run_writes_everything(cli, tmp_path):
     assert (out / "study.png").stat().st_size > 10_000
     markdown = (out / "summary.md").read_text()
     assert "| HB |" in markdown and "fold and Hopf normal forms" in markdown
+    assert "eigenvalue crossings in mu" in markdown and "| hopf | 0 | 3 | x |" in markdown
     _, arrays = io.read_results(out)
     assert set(arrays) == {b["id"] for b in summary["branches"]}
 
