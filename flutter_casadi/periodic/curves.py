@@ -490,6 +490,7 @@ def cycle_bifurcation_curve(
     settings: Settings | None = None,
     progress: bool = False,
     adapt_every: int | None = None,
+    mesh_tol: float | None = MESH_TOL,
 ) -> Branch:
     """Continue the located LPC, PD, NS or HOM ``special_point`` of the periodic ``branch`` in ``plane``.
 
@@ -501,8 +502,9 @@ def cycle_bifurcation_curve(
     ``info["critical_multiplier_error"]``. A HOM point's curve is its long-period orbit followed at
     fixed period (:func:`~flutter_casadi.periodic.homoclinic.homoclinic_curve`). The curve starts on
     the mesh of the point's refined location (``data["orbit"]``) where it has one, else on the
-    branch point's. ``adapt_every``: steps between mesh adaptations, each choosing the NTST for the
-    estimated error ``MESH_TOL`` (0: the start's mesh throughout; by default 0, and 3 for HOM);
+    branch point's. ``adapt_every``: steps between mesh adaptations, each choosing on LPC, PD and NS
+    curves the NTST for the estimated error ``mesh_tol`` (None: the NTST kept) and equidistributing
+    (0: the start's mesh throughout; by default 0, and 3 for HOM, whose NTST is kept);
     the plane's marks are labelled UZ (each a point of the curve, corrected onto it).
     """
     free, scales = plane.free, plane.scales
@@ -521,10 +523,8 @@ def cycle_bifurcation_curve(
         every = HOM_ADAPT_EVERY if adapt_every is None else adapt_every
         fixed = FixedPeriodProblem(model, free, special_point.params, mesh, orbit, every)
         return homoclinic_curve(fixed, plane, settings, progress)
-    adapt_every = adapt_every or 0
-    problem = CycleBifurcationCurve(
-        model, special_point.type, free, special_point.params, scales, mesh, orbit, adapt_every
-    )
+    kind, params, every = special_point.type, special_point.params, adapt_every or 0
+    problem = CycleBifurcationCurve(model, kind, free, params, scales, mesh, orbit, every, mesh_tol=mesh_tol)
     indices = (problem.parameter_index, problem.parameter_index + 1)
     label = f"{special_point.type} curve" if progress else None
     curve = continue_curve(problem, problem.u0, indices, plane, settings, corrector="newton", progress=label)

@@ -23,6 +23,7 @@ from ..core.curves import CurvePlane
 from ..core.scales import to_internal
 from ..model.library import load_model
 from ..model.ode import Model
+from ..periodic.collocation.mesh import MESH_TOL
 from .problem_file import Analysis, ProblemFile
 from .schema import BRANCH_KINDS
 
@@ -170,6 +171,7 @@ def run_curves(
     first_id: int = 0,
     within: tuple[float, float] | None = None,
     adapt_every: int = 0,
+    mesh_tol: float | None = MESH_TOL,
 ) -> list[Branch]:
     """Every located special point of ``types`` on ``branches`` continued in ``plane``.
 
@@ -177,8 +179,9 @@ def run_curves(
     HOM :func:`~flutter_casadi.periodic.curves.cycle_bifurcation_curve` (an unlocated fold starts
     from the computed orbit beside it, see :func:`_fold_start`).
     ``within = (LO, HI)`` keeps only the points whose first parameter lies in it; ``adapt_every``: steps
-    between mesh adaptations on LPC and HOM curves (0: the point's mesh throughout). Points that lie on a
-    curve already computed (a mirrored branch's twin, say) are skipped.
+    between mesh adaptations on LPC and HOM curves (0: the point's mesh throughout), ``mesh_tol`` the
+    estimated orbit error that each adaptation's NTST meets on curves of cycle bifurcations (None: kept).
+    Points that lie on a curve already computed (a mirrored branch's twin, say) are skipped.
     """
     from ..equilibria.curves import bifurcation_curve
 
@@ -199,7 +202,8 @@ def run_curves(
                 from ..periodic.curves import cycle_bifurcation_curve
 
                 start = sp if sp.data.get("located") or sp.type != "LPC" else _fold_start(b, sp)
-                curve = cycle_bifurcation_curve(model, b, start, plane, settings, progress, adapt_every)
+                adapt = (adapt_every, mesh_tol)
+                curve = cycle_bifurcation_curve(model, b, start, plane, settings, progress, *adapt)
             else:
                 curve = bifurcation_curve(model, sp, plane, settings, progress)
             curve.id, curve.parent = first_id + len(found), (b.id, b.special.index(sp))
@@ -285,6 +289,7 @@ def run_analysis(
             first_id,
             o["within"],
             o["adapt_every"],
+            source.options["mesh_tol"] or None,  # the source's meshes' tolerance
         )
     return run_continuation(
         model,
@@ -399,7 +404,8 @@ def traced_curves(
         (source.options["scale"], "linear"),
         tuple(values),
     )
-    return run_curves(model, ending_only, TRACED, plane, None, progress, first_id)
+    mesh_tol = source.options["mesh_tol"] or None
+    return run_curves(model, ending_only, TRACED, plane, None, progress, first_id, mesh_tol=mesh_tol)
 
 
 def simulation(model: Model, params: Mapping[str, float], o: Mapping[str, Any]) -> Any:

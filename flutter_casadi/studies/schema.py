@@ -394,7 +394,9 @@ KINDS: dict[str, dict[str, Key]] = {
         "marks": Key(_numbers, "values of the second parameter labelled UZ", default=[]),
         "within": Key(_range, "[LO, HI]: continue only the points whose first parameter lies in it"),
         "adapt_every": Key(
-            _index, "LPC and HOM curves: steps between mesh adaptations (0: fixed)", default=0
+            _index,
+            "LPC and HOM curves: steps between mesh adaptations (0: fixed), LPC's to the source's mesh_tol",
+            default=0,
         ),
         "settings": SETTINGS,
     },

@@ -80,6 +80,21 @@ def test_lpc_curve_with_remeshing_and_a_log_scale(lpc_branch):
     assert len({tuple(p.info["mesh"]) for p in curve.points}) > 1  # the mesh moved
 
 
+def test_lpc_curve_meshes_meet_the_tolerance_given(lpc_branch):
+    """Each adaptation chooses the NTST whose estimated orbit error meets ``mesh_tol``: a tighter
+    tolerance, more intervals, and the error below it along the whole curve."""
+    model, branch, lpc = lpc_branch
+    plane = CurvePlane(["mu", "beta"], [(-1.0, 0.1), (0.3, 0.9)])
+    sizes = {}
+    for tol in (1e-4, 1e-9):
+        curve = cycle_bifurcation_curve(model, branch, lpc, plane, adapt_every=2, mesh_tol=tol)
+        check_closed_form(curve)
+        errors = [p.info["mesh_error"] for p in curve.points]  # the start's: the branch's (NTST 20)
+        assert np.median(errors) < tol and np.mean(np.array(errors) < tol) > 0.8
+        sizes[tol] = max(len(p.info["mesh"]) for p in curve.points)
+    assert sizes[1e-9] > sizes[1e-4]
+
+
 def test_block_jacobian_equals_casadi_jacobian(lpc_branch):
     model, branch, lpc = lpc_branch
     start = branch.points[lpc.index]
