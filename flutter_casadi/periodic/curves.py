@@ -26,7 +26,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from functools import cached_property
-from itertools import pairwise
 
 import numpy as np
 
@@ -451,20 +450,29 @@ def _generalised_hopf(problem: CycleBifurcationCurve, branch: Branch, at_start: 
 
 
 def _drop_zigzags(curve: Branch) -> None:
-    """Drop the CP labels that come in pairs within :data:`ZIGZAG_STEPS` points: the fold curve
-    reversed and resumed at once, a zigzag of the corrector (where the mesh only just resolves the
-    orbit's corners), not two cusps of cycles (after a cusp the curve runs back along itself). Each
-    pair dropped is stated in ``curve.notes``."""
-    cusps = [s for s in curve.special if s.type == "CP"]
-    pairs = [(a, b) for a, b in pairwise(cusps) if b.index - a.index <= ZIGZAG_STEPS]
-    dropped = {id(s) for pair in pairs for s in pair}
-    curve.special = [s for s in curve.special if id(s) not in dropped]
-    for a, b in pairs:
-        where = " and ".join(", ".join(f"{q} = {s.params[q]:.8g}" for q in curve.parameters) for s in (a, b))
+    """Drop the CP labels that come in runs, each within :data:`ZIGZAG_STEPS` points of the last:
+    the fold curve reversed and resumed at once, a zigzag of the corrector (where the mesh only just
+    resolves the orbit's corners), not as many cusps of cycles (after a cusp the curve runs back
+    along itself). A run of an even number of labels reverses the curve not at all and is dropped
+    whole; of an odd number, once, and its middle label is kept as the cusp. Each run is stated in
+    ``curve.notes``."""
+    runs: list[list[SpecialPoint]] = []
+    for s in (s for s in curve.special if s.type == "CP"):
+        if runs and s.index - runs[-1][-1].index <= ZIGZAG_STEPS:
+            runs[-1].append(s)
+        else:
+            runs.append([s])
+    dropped = set()
+    for run in (r for r in runs if len(r) > 1):
+        kept = run[len(run) // 2] if len(run) % 2 else None
+        dropped |= {id(s) for s in run if s is not kept}
+        where = "; ".join(", ".join(f"{q} = {s.params[q]:.8g}" for q in curve.parameters) for s in run)
+        fate = "dropped" if kept is None else f"one kept, at point {kept.index}, the others dropped"
         curve.notes.append(
-            f"CP pair at {where} dropped: the fold curve reversed and resumed within {b.index - a.index} "
-            "steps (a corrector zigzag, not cusps of cycles)"
+            f"{len(run)} CP labels within {run[-1].index - run[0].index} steps ({where}): {fate}, "
+            "the fold curve reversing and resuming (a corrector zigzag, not cusps of cycles)"
         )
+    curve.special = [s for s in curve.special if id(s) not in dropped]
 
 
 def _resonance_note(curve: Branch) -> str:

@@ -128,7 +128,8 @@ def test_lpc_curve_passes_a_cusp_of_cycles_and_labels_it():
 
 def test_a_pair_of_cp_labels_a_step_or_two_apart_is_dropped_as_a_zigzag():
     """Two CP labels within ZIGZAG_STEPS points are the corrector's zigzag: dropped with a note; a
-    CP on its own (a cusp of cycles, after which the curve runs back along itself) stays."""
+    CP on its own (a cusp of cycles, after which the curve runs back along itself) stays; of three
+    in a run (the curve reversed once), the middle one stays as the cusp."""
     from flutter_casadi.core.branch import Branch, SpecialPoint
     from flutter_casadi.periodic.curves import ZIGZAG_STEPS, _drop_zigzags
 
@@ -142,3 +143,9 @@ def test_a_pair_of_cp_labels_a_step_or_two_apart_is_dropped_as_a_zigzag():
     assert [(s.type, s.index) for s in curve.special] == [("EP", 0), ("CP", 40), ("EP", 60)]
     (note,) = curve.notes
     assert "K_theta = 0.6" in note and "K_theta = 0.63" in note and "zigzag" in note
+    curve.notes = []
+    curve.special = [label("EP", 0), *(label("CP", 10 + k * ZIGZAG_STEPS) for k in range(3)), label("EP", 60)]
+    _drop_zigzags(curve)
+    assert [(s.type, s.index) for s in curve.special] == [("EP", 0), ("CP", 10 + ZIGZAG_STEPS), ("EP", 60)]
+    (note,) = curve.notes
+    assert note.startswith("3 CP labels") and f"one kept, at point {10 + ZIGZAG_STEPS}" in note
