@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..core import interrupt
-from ..core.branch import Branch
+from ..core.branch import Branch, StopReason
 from ..errors import FlutterError, one_line
 from .unsafe_outline import Outline, outline
 
@@ -49,13 +49,24 @@ TOUCH = 1e-9  # relative: intervals closer than this are one
 @dataclass
 class Run:
     """A maximal run of stable points on one branch: its extent in the parameter, the largest
-    amplitude (``max |state|`` over the cycles; 0 for equilibria) and the amplitude at each point."""
+    amplitude (``max |state|`` over the cycles; 0 for equilibria) and the amplitude at each point;
+    ``bound``: the parameter at the run's end where its branch stopped on the range's bound (the
+    family goes on past it), else None."""
 
     lo: float
     hi: float
     amplitude: float
     values: np.ndarray = field(default_factory=lambda: np.zeros(0))
     amplitudes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    bound: float | None = None
+
+    def reaching(self, ends: Sequence[float]) -> tuple[float, float]:
+        """The run's extent, out to the nearest of the range's ``ends`` if it stopped on a bound (its
+        last point lies within a step of the bound, not on it)."""
+        if self.bound is None or not ends:
+            return self.lo, self.hi
+        end = min(ends, key=lambda e: abs(e - self.bound))
+        return min(self.lo, end), max(self.hi, end)
 
 
 @dataclass
@@ -221,6 +232,8 @@ def stable_runs(branch: Branch, param: str, amplitude: str | None = None) -> lis
         size = np.array(
             [max(p.values[f"max_{amplitude}"], -p.values[f"min_{amplitude}"]) for p in branch.points]
         )
+    ends = [0, len(x) - 1][2 - len(branch.stops) :] if branch.stops else []  # the ends' stops in order
+    on_bound = {k for k, stop in zip(ends, branch.stops, strict=True) if stop.reason is StopReason.RANGE_END}
     runs: list[Run] = []
     k = 0
     while k < len(x):
@@ -239,7 +252,8 @@ def stable_runs(branch: Branch, param: str, amplitude: str | None = None) -> lis
                 last = end
             if 0 < end - first < ENDS_TOL * (last - first):
                 first = end
-        runs.append(Run(first, last, float(sizes.max()), xs, sizes))
+        bound = next((float(x[i]) for i in (lo, hi) if i in on_bound), None)
+        runs.append(Run(first, last, float(sizes.max()), xs, sizes, bound))
         k = j + 1
     return runs
 
@@ -250,10 +264,10 @@ def region_slice(branches: Sequence[Branch], param: str, value: float, amplitude
     cycles = [b for b in branches if b.kind == "periodic"]
     eq_runs = [r for b in equilibria for r in stable_runs(b, param)]
     cycle_runs = [r for b in cycles for r in stable_runs(b, param, amplitude)]
-    E, C = union([(r.lo, r.hi) for r in eq_runs]), union([(r.lo, r.hi) for r in cycle_runs])
-    unsafe = intersection(E, C)
     xs = [p.values[param] for b in equilibria for p in b.points]
     ends = [max(xs), min(xs)] if xs else []
+    E, C = union([(r.lo, r.hi) for r in eq_runs]), union([r.reaching(ends) for r in cycle_runs])
+    unsafe = intersection(E, C)
     end = next((x for x in ends if any(_touches(i, x) for i in E)), math.nan)  # the stable side's end
     if math.isnan(end) and E:  # no stable run reaches the range: a window between two Hopf points
         end = E[-1][1]

@@ -52,6 +52,22 @@ def test_a_stable_window_between_two_hopf_points_has_its_outer_boundary():
     assert (s.outer, s.linear) == (3.0, 1.0)
 
 
+def test_a_stable_cycle_stopped_on_the_range_bound_reaches_the_range_end():
+    """Equilibria stable from a Hopf point at 1 to the range's end 10; a stable cycle from its fold at
+    2 whose family stopped on the bound p = 10 with its last point a hair short of it: the family goes
+    on past the bound, so it is unsafe up to 10 and there is no outer boundary in the range. The same
+    family stopped on its step limit there ends at its last point, and the safe rest is beyond it."""
+    from flutter_casadi.core.branch import Stop, StopReason
+
+    eq = synthetic("equilibrium", [0.0, 1.0, 5.0, 10.0], [False, None, True, True], {1: "HB"})
+    for reason, outer in ((StopReason.RANGE_END, math.nan), (StopReason.MAX_STEPS, 9.999999)):
+        cycle = synthetic("periodic", [2.0, 5.0, 9.999999], [None, True, True], {0: "LPC"}, 0.5)
+        cycle.stops = [Stop(reason, "")]
+        s = region_slice([eq, cycle], "p", 0.4, "y")
+        assert s.intervals == [(2.0, 10.0 if math.isnan(outer) else outer)]
+        assert s.outer == pytest.approx(outer, nan_ok=True) and s.linear == 1.0
+
+
 def line(xs, ys, special: dict[int, str] | None = None) -> Branch:
     """A two-parameter curve in (p, q) through the given points, with special points (index -> type)."""
     points = [Point(np.zeros(1), {"p": x, "q": y}, None, np.zeros(0)) for x, y in zip(xs, ys, strict=True)]
@@ -180,7 +196,7 @@ def test_basic_freeplay_outer_boundary_is_F1(tmp_path):
     the fold's cycle a simulation just inside the boundary settles on the LCO, just outside decays."""
     result = run_problem(DATA / "fig14_unsafe_reduced.toml", tmp_path / "out")
     region = result.results["unsafe"]
-    curves = [c for name in ("F1", "F1-upper", "F1-mid") for c in result.results[name]]
+    curves = result.results["F1"]
     on_curve = {k: v for c in curves for k, v in marked(c, "K_theta", "K_psi").items()}
     cycles = {round(sp.params["K_psi"], 12): sp.state for c in curves for sp in c.special if sp.type == "UZ"}
     assert sorted(on_curve) == pytest.approx([s.value for s in region.slices])
