@@ -137,7 +137,7 @@ def test_fig14_unsafe_region_curves(tmp_path):
     linear Hopf value 0.3182342685, the folds F1' and F2', the homoclinic orbit); the region there
     runs from the bowtie's first stable fold beside the Hopf point to F1'."""
     values = "values = [0.17, 0.175, 0.18, 0.185, 0.19, 0.195, 0.2, 0.205, 0.21, 0.215, 0.22]"
-    short = [(f"max_steps = {n},", "max_steps = 15,") for n in (200, 400, 600, 2500)]
+    short = [(f"max_steps = {n},", "max_steps = 15,") for n in (200, 600, 2500)]
     summary = run("fig14", tmp_path, *short, (values, "values = [0.2]"))
     (unsafe,) = [a for a in summary["analyses"] if a["kind"] == "unsafe"]
     (s,) = unsafe["slices"]
@@ -155,7 +155,7 @@ def test_fig14_unsafe_region_curves(tmp_path):
 
     assert [at_0_2(a) for a in by_kind["HB"]] == pytest.approx([0.3182342685], abs=1e-7)
     folds = sorted(at_0_2(a) for a in by_kind["LPC"] if a["K_psi"].min() <= 0.2 <= a["K_psi"].max())
-    assert {round(f, 3) for f in folds} == {0.41, 0.618}  # F2' and F1' (twice, if F1-mid reaches 0.2)
+    assert {round(f, 3) for f in folds} == {0.41, 0.618}  # F2' and F1'
     assert (folds[0], folds[-1]) == pytest.approx((0.4100, 0.6183), abs=2e-4)
     assert all(abs(at_0_2(a) - 0.3661) < 5e-4 for a in by_kind["HOM"])
 
