@@ -202,8 +202,9 @@ def run_curves(
                 from ..periodic.curves import cycle_bifurcation_curve
 
                 start = sp if sp.data.get("located") or sp.type != "LPC" else _fold_start(b, sp)
-                adapt = (adapt_every, mesh_tol)
-                curve = cycle_bifurcation_curve(model, b, start, plane, settings, progress, *adapt)
+                curve = cycle_bifurcation_curve(
+                    model, b, start, plane, settings, progress, adapt_every, mesh_tol
+                )
             else:
                 curve = bifurcation_curve(model, sp, plane, settings, progress)
             curve.id, curve.parent = first_id + len(found), (b.id, b.special.index(sp))
