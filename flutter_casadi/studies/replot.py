@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, parsed_file
 from ..linear.modes import Modes
 from ..linear.stability_map import Boundary, StabilityMap
 from . import io
@@ -47,13 +47,13 @@ def replot(path: str | Path | ProblemFile, out_dir: str | Path | None = None) ->
                 f"panel[{k}] ({panel['plot']}) draws orbit profiles, which are not kept on disk; "
                 "redraw it with flutter-track run"
             )
-    needed = list(dict.fromkeys(i for panel in problem.panels for i in panel["analysis"]))
-    results = saved_results(problem, out, needed)
+    records = _records(out)
+    drawn = [i for panel in problem.panels for i in panel["analysis"]]
+    tabled = [a.id for a in problem.analyses if a.kind in TABLED and a.id in records]
+    results = saved_results(problem, out, list(dict.fromkeys(drawn + tabled)))
     figure = draw_problem_figure(problem, problem.panels, results, out)
     io.update_summary(out, plots=[figure.name])
-    records = _records(out)
-    tabled = [a.id for a in problem.analyses if a.kind in TABLED and a.id in records]
-    write_markdown(out, problem, saved_results(problem, out, tabled), list(records.values()))
+    write_markdown(out, problem, results, list(records.values()))
     return figure
 
 
@@ -77,7 +77,10 @@ def saved_results(problem: ProblemFile, out: Path, ids: list[str]) -> dict[str, 
 
 
 def _records(out: Path) -> dict[str, dict[str, Any]]:
-    return {r["id"]: r for r in json.loads((out / io.SUMMARY).read_text()).get("analyses", [])}
+    """The analyses' records of ``out/summary.json`` by id; :class:`InputError` if it is unreadable."""
+    missing, invalid = f"no {io.SUMMARY} in {out}", "not valid JSON ({})"
+    summary = parsed_file(out / io.SUMMARY, json.loads, json.JSONDecodeError, missing, invalid)
+    return {r["id"]: r for r in summary.get("analyses", [])}
 
 
 def _rebuilt(
