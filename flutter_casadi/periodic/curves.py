@@ -508,11 +508,12 @@ def cycle_bifurcation_curve(
     Points carry ``q1``, ``q2``, ``period``, ``max_NAME``/``min_NAME`` per state (and ``angle``,
     ``theta``, on NS curves), the Floquet multipliers as their spectrum and
     ``info["critical_multiplier_error"]``. A HOM point's curve is its long-period orbit followed at
-    fixed period (:func:`~flutter_casadi.periodic.homoclinic.homoclinic_curve`). The curve starts on
+    a period doubled where the curve's error would exceed the families' HOM tolerance
+    (:func:`~flutter_casadi.periodic.homoclinic.homoclinic_curve`). The curve starts on
     the mesh of the point's refined location (``data["orbit"]``) where it has one, else on the
-    branch point's. ``adapt_every``: steps between mesh adaptations, each choosing on LPC, PD and NS
-    curves the NTST for the estimated error ``mesh_tol`` (None: the NTST kept) and equidistributing
-    (0: the start's mesh throughout; by default 0, and 3 for HOM, whose NTST is kept);
+    branch point's. ``adapt_every``: steps between mesh adaptations, each choosing the NTST for the
+    estimated error ``mesh_tol`` (None: the NTST kept) and equidistributing
+    (0: the start's mesh throughout; by default 0, and 3 for HOM);
     the plane's marks are labelled UZ (each a point of the curve, corrected onto it).
     """
     free, scales = plane.free, plane.scales
@@ -529,7 +530,7 @@ def cycle_bifurcation_curve(
         mesh, orbit = special_point.data["orbit"]
     if special_point.type == "HOM":
         every = HOM_ADAPT_EVERY if adapt_every is None else adapt_every
-        fixed = FixedPeriodProblem(model, free, special_point.params, mesh, orbit, every)
+        fixed = FixedPeriodProblem(model, free, special_point.params, mesh, orbit, every, mesh_tol=mesh_tol)
         return homoclinic_curve(fixed, plane, settings, progress)
     kind, params, every = special_point.type, special_point.params, adapt_every or 0
     problem = CycleBifurcationCurve(model, kind, free, params, scales, mesh, orbit, every, mesh_tol=mesh_tol)

@@ -4,9 +4,19 @@ A family approaching a homoclinic orbit ends at HOM where its period blows up
 (:func:`~flutter_casadi.periodic.families.continue_orbits`). The HOM orbit, a periodic orbit of
 large period ``T``, is then followed in two parameters with ``T`` held fixed: the standard
 approximation of the homoclinic curve in the plane of the two parameters (AUTO's fixed-period
-continuation, as in its demos ahead of HomCont; the error in the parameters is of order
-``exp(-lambda T)`` with ``lambda`` the weakest eigenvalue of the saddle, so it shrinks fast as
-``T`` grows). :class:`FixedPeriodProblem` is the collocation problem of
+continuation, as in its demos ahead of HomCont). The error in the first parameter is of order
+``exp(-rho T)``, ``rho`` set by the saddle's leading eigenvalues, and it varies along the curve (it
+grows where the approach to the saddle slows). It is estimated at every point by the parameter's
+rate along the one-parameter family at fixed second parameter,
+
+    e(T) = T |d q1 / d T| = rho T |q1(T) - q1_hom|   (for q1(T) = q1_hom + C exp(-rho T)),
+
+a bound on the error once ``rho T >= 1`` (the HOM point's period is ten times the first orbit's).
+Where ``e`` exceeds the tolerance (:data:`~flutter_casadi.periodic.problem.HOM_TOL`, relative, the
+families' own HOM test), the period is doubled: the orbit is followed along that family, at the
+same second parameter, to twice its period, and the curve goes on from there (as its mesh is
+adapted to ``mesh_tol``). The curve's accuracy is so a tolerance, not the start's period.
+:class:`FixedPeriodProblem` is the collocation problem of
 :class:`~flutter_casadi.periodic.problem.PeriodicProblem` with the period a datum and the second
 parameter in the period's slot of the unknowns, so that meshes, remeshing, Floquet multipliers and
 the engine are the same.
@@ -20,14 +30,21 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from ..core import interrupt
 from ..core.branch import Branch, Point, SpecialPoint
-from ..core.continuation import Settings
+from ..core.continuation import Settings, continue_branch
 from ..core.curves import CurvePlane, continue_curve
 from ..core.problem import Event
+from ..core.sparse import solve_sparse, unit
 from ..errors import InputError
 from ..model.ode import Model
 from .collocation.mesh import Mesh
-from .problem import PeriodicProblem
+from .problem import HOM_TOL, PeriodicProblem
+
+LENGTHENINGS = 6  # doublings of the period at one point at most (64 times its period)
+# the family followed to twice the period at a fixed second parameter: steps in log T (the period is
+# weighted by 1 / T), ln 2 in some ten steps
+LENGTHENING = Settings(ds=0.02, ds_max=0.1, max_steps=400, corrector="newton", locate_events=False)
 
 
 class FixedPeriodProblem(PeriodicProblem):
@@ -36,7 +53,9 @@ class FixedPeriodProblem(PeriodicProblem):
     ``u = [profile, second, param]`` (the second parameter sits where
     :class:`PeriodicProblem` keeps ``T``); ``u_orbit`` is a first orbit in the periodic layout
     ``[profile, T, param]`` on ``mesh``, whose ``T`` becomes the fixed period; the other parameters
-    (and ``second``'s first value) are ``params``.
+    (and ``second``'s first value) are ``params``. With ``hom_tol`` (relative), an accepted orbit
+    whose :meth:`distance_to_homoclinic` exceeds it is taken to a longer period (:meth:`meeting_tolerance`);
+    None: the period stays fixed. ``mesh_tol``: the collocation error the meshes are adapted to.
     """
 
     kind = "periodic"
@@ -51,15 +70,20 @@ class FixedPeriodProblem(PeriodicProblem):
         mesh: Mesh,
         u_orbit: np.ndarray,
         adapt_every: int = 3,
+        hom_tol: float | None = HOM_TOL,
+        mesh_tol: float | None = None,
     ):
         param, second = free
         super().__init__(model, param, params, mesh, u_orbit, adapt_every)
         lay = self.layout
         self.second = second
         self.second_slot = model.check_param(second)
-        self.period_value = float(u_orbit[lay.period])
+        self.period_value = self.start_period = float(u_orbit[lay.period])
         self.parameters = [param, second]
         self.max_period = None
+        self.hom_tol, self.mesh_tol = hom_tol, mesh_tol
+        self.lengthened: list[str] = []  # where the period was doubled (notes of the curve)
+        self._error: tuple[np.ndarray, float] | None = None  # the last orbit's distance_to_homoclinic
         u = np.array(u_orbit, float)
         u[lay.period] = self.params[second]
         self.start = u
@@ -137,24 +161,101 @@ class FixedPeriodProblem(PeriodicProblem):
         d["period"] = self.period_value
         return d
 
-    def point(self, u: np.ndarray) -> Point:
-        p = super().point(u)
-        p.values["period"] = self.period_value
-        p.values[self.second] = float(u[self.layout.period])
-        return p
-
     def special_point(self, event: Event, index: int) -> SpecialPoint:
         sp = super().special_point(event, index)
         sp.params[self.second] = float(event.u[self.layout.period])
         return sp
 
+    def restart(self) -> None:
+        super().restart()
+        self.period_value = self.start_period
+
+    def distance_to_homoclinic(self, u: np.ndarray) -> float:
+        """``T |d q1 / d T|`` at orbit ``u``, along the one-parameter family of orbits at its second
+        parameter: the estimate of ``|q1 - q1_hom|`` (the module's docstring). From the family's
+        tangent with ``dT = 1``: ``[G_u; e_T^T] v = e_last`` in the periodic layout."""
+        if self._error is not None and np.array_equal(self._error[0], u):
+            return self._error[1]
+        lay = self.layout
+        uu, dd = self._mapped(u, self.data())
+        bordered = self.system.numeric.bordered_jacobian(uu, dd, unit(lay.size, lay.period))
+        v = solve_sparse(bordered, unit(lay.size, -1), **self.lu_options)
+        error = float(self.period_value * abs(v[lay.parameter]))
+        self._error = (np.array(u, float), error)
+        return error
+
+    def meeting_tolerance(self, u: np.ndarray) -> np.ndarray:
+        """Orbit ``u`` if its :meth:`distance_to_homoclinic` meets ``hom_tol``; else the orbit of the same
+        second parameter at twice the period (then four times, ... up to :data:`LENGTHENINGS`
+        doublings) that meets it, on the mesh it was reached on (the problem's period and mesh
+        switched to it). Where the family does not reach the longer period, the last orbit reached."""
+        for _ in range(LENGTHENINGS):
+            if self.hom_tol is None or self.distance_to_homoclinic(u) <= self.hom_tol * (
+                1 + abs(u[self.layout.parameter])
+            ):
+                return u
+            longer = self._doubled(u)
+            if longer is None:
+                return u
+            u = longer
+        return u
+
+    def _doubled(self, u: np.ndarray) -> np.ndarray | None:
+        """The orbit at the second parameter of ``u`` and (just past) twice its period, followed along
+        that family from ``u``; the problem's mesh and period set to it. None (with a note) if the
+        family stops first."""
+        lay, (q1, q2) = self.layout, self.parameters
+        orbit = np.array(u, float)
+        orbit[lay.period] = self.period_value
+        family = PeriodicProblem(self.model, q1, {**self.params, q2: float(u[lay.period])}, self.mesh,
+                                 orbit, self.adapt_every)  # fmt: skip
+        family.test_names, family.mesh_tol = (), self.mesh_tol
+        family.max_period = 2.0 * self.period_value
+        branch = continue_branch(family, orbit, unit(lay.size, lay.period), LENGTHENING)
+        interrupt.check()
+        where = f"{q2} = {u[lay.period]:.10g}"
+        if family.blown_up is None:
+            self.lengthened.append(
+                f"the period {self.period_value:.6g} at {where} not doubled (the family stopped: "
+                f"{branch.stop_reason}): the estimated homoclinic error there, "
+                f"{self.distance_to_homoclinic(u):.2g}, is above the tolerance"
+            )
+            self.hom_tol = None  # no further attempts: the curve goes on at this period
+            return None
+        longer = np.array(family.blown_up, float)
+        self.mesh, self.period_value = family.mesh, float(longer[lay.period])
+        longer[self.layout.period] = u[lay.period]
+        self.reference = self.layout.profile_of(longer).copy()
+        self.lengthened.append(f"period {self.period_value:.6g} from {where}")
+        return longer
+
+    def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The periodic problem's acceptance (phase reference, mesh), then the period doubled where
+        the orbit misses ``hom_tol`` (:meth:`meeting_tolerance`), the tangent carried onto it."""
+        u, tangent = super().accept(u, tangent)
+        mesh = self.mesh
+        longer = self.meeting_tolerance(u)
+        if longer is u:
+            return u, tangent
+        return self._on_new_mesh(longer, self._onto_mesh(tangent, mesh))
+
+    def point(self, u: np.ndarray) -> Point:
+        p = super().point(u)
+        p.values["period"] = self.period_value
+        p.values[self.second] = float(u[self.layout.period])
+        p.info["homoclinic_error"] = self.distance_to_homoclinic(u)
+        return p
+
     @classmethod
-    def from_orbit_point(cls, problem: PeriodicProblem, point: Point, second: str) -> FixedPeriodProblem:
+    def from_orbit_point(
+        cls, problem: PeriodicProblem, point: Point, second: str, hom_tol: float | None = HOM_TOL
+    ) -> FixedPeriodProblem:
         """The fixed-period problem through a computed orbit ``point`` of ``problem`` (its HOM point, say)."""
         mesh = Mesh(point.info["mesh"], point.info["ncol"])
         param = problem.parameters[0]
         params = {**problem.params, param: float(point.u[problem.parameter_index])}
-        return cls(problem.model, (param, second), params, mesh, point.u, problem.adapt_every)
+        return cls(problem.model, (param, second), params, mesh, point.u, problem.adapt_every, hom_tol,
+                   problem.mesh_tol)  # fmt: skip
 
 
 def homoclinic_curve(
@@ -164,17 +265,23 @@ def homoclinic_curve(
     (:func:`~flutter_casadi.periodic.curves.cycle_bifurcation_curve` builds it for a HOM point).
 
     The long-period orbit is followed at fixed period ``T`` in both of the plane's parameters
-    ``(q1, q2)``, both ways until the curve leaves a range or the corrector fails; the parameters
-    approximate the homoclinic curve to ``O(exp(-lambda T))``. The curve's kind is ``HOM``; its points
-    carry ``q1``, ``q2``, ``period`` and ``max_NAME``/``min_NAME``; the plane's marks are labelled UZ.
-    Linear scales only.
+    ``(q1, q2)``, both ways until the curve leaves a range or the corrector fails, its period doubled
+    first at the start and then wherever the estimated error in ``q1`` exceeds ``problem.hom_tol``
+    (the module's docstring). The curve's kind is ``HOM``; its points carry ``q1``, ``q2``,
+    ``period``, ``max_NAME``/``min_NAME`` and ``info["homoclinic_error"]``; the plane's marks are
+    labelled UZ; a note says where the period was doubled. Linear scales only.
     """
     if plane.scales != ("linear", "linear"):
         raise InputError("homoclinic curves are continued on linear scales only")
+    problem.start = problem.meeting_tolerance(problem.start)
+    problem.start_mesh, problem.start_period = problem.mesh, problem.period_value
     indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
     curve = continue_curve(
         problem, problem.start, indices, plane, settings, corrector="newton", progress=label
     )
     curve.kind = "HOM"
+    if problem.lengthened:
+        doubled = "; ".join(problem.lengthened)
+        curve.notes.append(f"the period doubled for the homoclinic tolerance: {doubled}")
     return curve

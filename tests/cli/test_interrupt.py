@@ -34,12 +34,16 @@ import importlib, json, sys, time
 from flutter_casadi.cli import main
 
 def logged(real, marker, pause):
+    calls = []
+
     def probed(*args, **kwargs):
         with open(marker, "a") as fh:
             fh.write(f"enter {time.monotonic()}\\n")
         outcome = "return"
+        calls.append(None)
         try:
-            time.sleep(pause)
+            if len(calls) == 1:
+                time.sleep(pause)
             return real(*args, **kwargs)
         except BaseException as exc:
             outcome = type(exc).__name__
@@ -77,7 +81,8 @@ sys.exit(main(sys.argv[2:]))
 @dataclass
 class Probe:
     """``module:function``, replaced by a probe that writes to ``marker`` on entry and exit, sleeping
-    ``pause`` seconds before the call; with ``returned``, around each call of what it returns."""
+    ``pause`` seconds before its first call (a signal ends the sleep); with ``returned``, around each
+    call of what it returns."""
 
     target: str
     marker: Path
@@ -382,8 +387,9 @@ def test_sigint_during_a_study_stops_its_workers(runs, tmp_path, executor):
 
 def test_a_signal_while_results_are_written_writes_them_as_stopped(runs, tmp_path):
     """The computation is over and its results are being written when SIGTERM comes: they are
-    written again, complete, marked interrupted (nothing is left half written)."""
-    write = Probe("flutter_casadi.studies.io:write_results", tmp_path / "write", pause=1.0)
+    written again, complete, marked interrupted (nothing is left half written). (The probe holds the
+    first write until the signal comes, however late on a loaded machine; the second is not held.)"""
+    write = Probe("flutter_casadi.studies.io:write_results", tmp_path / "write", pause=30.0)
     out = tmp_path / "out"
     argv = ["continue", user_model("fold"), "--param", "mu", "--range", -1, 2, "--start", 1, "-o", out]
     run = runs(tmp_path, argv, (write,))

@@ -19,6 +19,7 @@ from flutter_casadi import Model
 from flutter_casadi.core.continuation import Settings
 from flutter_casadi.periodic import PeriodicProblem
 from flutter_casadi.periodic.families import continue_orbits
+from flutter_casadi.periodic.problem import HOM_TOL
 
 
 def test_lorenz_family_ends_at_the_homoclinic_explosion():
@@ -37,8 +38,9 @@ def test_lorenz_family_ends_at_the_homoclinic_explosion():
 
 
 def test_fixed_period_continuation_follows_the_homoclinic_curve():
-    """The HOM orbit at b = 8/3 followed at its fixed period in (r, b) passes b = 2.4 where the
-    one-parameter family at b = 2.4 blows up (its own HOM), to 1e-3: both approximate the same curve."""
+    """The HOM orbit at b = 8/3 followed at a long period in (r, b), its estimated error within the
+    families' HOM tolerance at every point, passes b = 2.4 where the one-parameter family at b = 2.4
+    blows up (its own HOM), to 1e-6: both approximate the same curve to their tolerances."""
     from flutter_casadi.core.continuation import Mark, continue_branch
     from flutter_casadi.periodic.homoclinic import FixedPeriodProblem
 
@@ -56,7 +58,8 @@ def test_fixed_period_continuation_follows_the_homoclinic_curve():
         bounds={fixed.layout.period: (2.3, 3.0)}, marks=[Mark(fixed.layout.period, 2.4)],
     )  # fmt: skip
     (uz,) = [s for s in curve.special if s.type == "UZ"]
-    assert uz.data["period"] == pytest.approx(hom.values["period"])
+    assert uz.data["period"] >= hom.values["period"]  # kept, or doubled where the error needed it
+    assert np.all(curve.arrays()["homoclinic_error"] <= HOM_TOL * (1 + curve.column("r")))
 
     other = Model(name="lorenz", states=model.states, params={**model.params, "b": 2.4}, rhs=model.rhs)
     s, b = 10.0, 2.4
@@ -69,7 +72,26 @@ def test_fixed_period_continuation_follows_the_homoclinic_curve():
     start = PeriodicProblem.from_hopf(other, {"r": r}, "r", x0, vec[:, k], lam[k].imag, 1e-2, 60)
     family = continue_orbits(start, 5.0, 40.0, settings=settings)
     assert family.special[-2].type == "HOM"
-    assert uz.params["r"] == pytest.approx(family.special[-2].params["r"], abs=1e-3)
+    assert uz.params["r"] == pytest.approx(family.special[-2].params["r"], abs=1e-6)
+
+
+@pytest.mark.parametrize("period", [2.0, 4.0])
+def test_a_short_orbit_is_lengthened_to_the_homoclinic_tolerance(period):
+    """An orbit of the Lorenz family far from its homoclinic explosion (r off r_hom by 0.26 at period
+    2, by 7e-4 at period 4), the start of a homoclinic curve, has its period doubled until the
+    estimated error meets the HOM tolerance; its r is then the published r_hom to 5e-8 (its digits)."""
+    from flutter_casadi.periodic.homoclinic import FixedPeriodProblem
+
+    problem = hopf_start(lorenz())
+    branch = continue_orbits(problem, 5.0, 30.0, settings=Settings(ds=0.05, ds_max=1.0, max_steps=400))
+    k = int(np.argmin(np.abs(branch.column("period") - period)))
+    assert abs(branch.points[k].values["r"] - R_HOM) > 5e-4
+    fixed = FixedPeriodProblem.from_orbit_point(problem, branch.points[k], "b")
+    u = fixed.meeting_tolerance(fixed.start)
+    assert fixed.period_value > 2 * period and fixed.lengthened
+    assert fixed.distance_to_homoclinic(u) <= HOM_TOL * (1 + R_HOM)
+    assert np.max(np.abs(fixed.G(u))) < 1e-8 and u[fixed.layout.period] == pytest.approx(8 / 3)
+    assert u[fixed.layout.parameter] == pytest.approx(R_HOM, abs=5e-8)
 
 
 def test_periodic_start_key_is_checked(tmp_path):

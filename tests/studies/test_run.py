@@ -368,12 +368,14 @@ def test_curve_within_picks_points_by_their_first_parameter(tmp_path, within, n_
 
 def test_homoclinic_curve_of_the_lorenz_explosion(tmp_path):
     """The Lorenz family's HOM (r = 13.9266 at b = 8/3) continued at its period in (r, b) as a curve
-    analysis does: a HOM curve through the HOM point out to both ends of the b range, at one period."""
+    analysis does: a HOM curve through the HOM point out to both ends of the b range, its estimated
+    error within the families' HOM tolerance throughout."""
     from support import R_HOM, hopf_start, lorenz
 
     from flutter_casadi.core.continuation import Settings
     from flutter_casadi.core.curves import CurvePlane
     from flutter_casadi.periodic.families import continue_orbits
+    from flutter_casadi.periodic.problem import HOM_TOL
     from flutter_casadi.studies.analyses import run_curves
 
     model = lorenz()
@@ -391,7 +393,8 @@ def test_homoclinic_curve_of_the_lorenz_explosion(tmp_path):
     assert b.min() == pytest.approx(2.5) and b.max() == pytest.approx(2.8)
     (uz,) = curve.special_of("UZ")
     assert uz.params["b"] == pytest.approx(2.6, abs=1e-10)
-    np.testing.assert_allclose(curve.column("period"), hom.data["period"], rtol=1e-12)
+    assert np.all(curve.column("period") >= hom.data["period"] * (1 - 1e-12))
+    assert np.all(curve.arrays()["homoclinic_error"] <= HOM_TOL * (1 + r))
     order = np.argsort(b)
     assert np.interp(8 / 3, b[order], r[order]) == pytest.approx(hom.params["r"], abs=1e-4)
 
