@@ -25,14 +25,13 @@ from ..core.problem import Event
 from ..core.scales import to_internal
 from ..errors import ConvergenceError
 from ..model.ode import Model
-from .collocation.mesh import MESH_TOL, Mesh
+from .collocation.mesh import MESH_TOL, Mesh, shifted
 from .problem import TAIL_TOL, PeriodicProblem
 from .switching import crossing_family, period_doubled, settled_orbit
 from .symmetry import MirrorError, breaks_symmetry, mirror_family
 
 HOM_RATIO = 10.0  # past this many times its first orbit's period, a family whose parameter converged ends
 HOM_LIMIT = 1000.0  # a family whose period exceeds this many times its first orbit's ends at HOM
-MARK_ADAPTATIONS = 8  # at most, mesh adaptations (each corrected) of an orbit at a mark
 
 
 def periodic_branches(
@@ -383,7 +382,7 @@ def _add_marks(
             problem.reference = problem.layout.profile_of(near.u).copy()
             ua, ub = near.u, problem.on_current(branch.points[k + 1])
             size = min(problem.ranges(x).max() for x in (ua, ub))
-            u = _orbit_at(problem, ua + a / (a - b) * (ub - ua), key, value)
+            u = problem.orbit_at(ua + a / (a - b) * (ub - ua), key, value)
             if u is None or problem.ranges(u).max() < 0.5 * size:  # it collapsed onto the saddle
                 k += 1  # no orbit at the mark here (none is invented)
                 continue
@@ -400,33 +399,17 @@ def _add_marks(
             k += 2
 
 
-def _orbit_at(problem: PeriodicProblem, guess: np.ndarray, key: str, value: float) -> np.ndarray | None:
-    """The orbit near ``guess`` whose parameter (``key`` its name) or period (``key == "period"``) is
-    ``value``, on a mesh graded to it (up to :data:`MARK_ADAPTATIONS` adaptations); None if none."""
-
-    def fixed(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        index = problem.layout.period if key == "period" else problem.parameter_index
-        u = np.array(u, float)
-        u[index] = value if key == "period" else to_internal(value, problem.scale)
-        row = np.zeros(problem.layout.size)
-        row[index] = 1.0
-        return u, row
-
-    try:
-        u = problem.correct(*fixed(guess), "orbit at a mark")
-        for _ in range(MARK_ADAPTATIONS):  # the branch's meshes lag the orbit: grade this one
-            period = u[problem.layout.period]
-            u = problem.correct(*fixed(problem.remesh(u)), "orbit at a mark")
-            if abs(u[problem.layout.period] - period) <= 1e-10 * period:
-                break
-    except ConvergenceError:
-        return None
-    return u
-
-
 def _end_at_homoclinic(problem: PeriodicProblem, branch: Branch, hom_ratio: float) -> None:
-    """Append the blown-up orbit as the branch's last point, labelled HOM (and EP, the end)."""
-    u = problem.blown_up
+    """Append the blown-up orbit as the branch's last point, labelled HOM (and EP, the end): on a mesh
+    graded to it at its period (the branch's meshes lag its orbits, and near a homoclinic orbit the
+    parameter is most sensitive to the discretisation), unless that correction fails or leaves it."""
+    u, mesh, reference = problem.blown_up, problem.mesh, problem.reference
+    before = u[[problem.layout.period, problem.parameter_index]]
+    graded = problem.orbit_at(u, "period", float(before[0]))
+    if graded is not None and not shifted(before, graded[[problem.layout.period, problem.parameter_index]]):
+        u = problem.blown_up = graded
+    else:
+        problem.mesh, problem.reference = mesh, reference
     _append_orbit(problem, branch, u)
     sp = problem.special_point(Event("HOM", u, False), branch.n_points - 1)
     sp.data["period_ratio"] = hom_ratio

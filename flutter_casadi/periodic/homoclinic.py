@@ -6,16 +6,18 @@ large period ``T``, is then followed in two parameters with ``T`` held fixed: th
 approximation of the homoclinic curve in the plane of the two parameters (AUTO's fixed-period
 continuation, as in its demos ahead of HomCont). The error in the first parameter is of order
 ``exp(-rho T)``, ``rho`` set by the saddle's leading eigenvalues, and it varies along the curve (it
-grows where the approach to the saddle slows). It is estimated at every point by the parameter's
-rate along the one-parameter family at fixed second parameter,
+grows where the approach to the saddle slows). It is estimated at every point as the families' HOM
+test measures it: by the drift of the parameter while the period doubles,
 
-    e(T) = T |d q1 / d T| = rho T |q1(T) - q1_hom|   (for q1(T) = q1_hom + C exp(-rho T)),
+    e = |q1(T) - q1(T')|,  T' <= T / 2,  at the same second parameter,
 
-a bound on the error once ``rho T >= 1`` (the HOM point's period is ten times the first orbit's).
-Where ``e`` exceeds the tolerance (:data:`~flutter_casadi.periodic.problem.HOM_TOL`, relative, the
-families' own HOM test), the period is doubled: the orbit is followed along that family, at the
-same second parameter, to twice its period, and the curve goes on from there (as its mesh is
-adapted to ``mesh_tol``). The curve's accuracy is so a tolerance, not the start's period.
+with the orbit of period ``T'`` (the companion) corrected beside each point of the curve. For
+``q1(T) = q1_hom + C exp(-rho T)`` and ``exp(-rho T / 2) <= 1 / 2``, ``e`` bounds the error at
+``T``. The curve starts at twice the HOM point's period (the HOM orbit its first companion); where
+``e`` exceeds the tolerance (:data:`~flutter_casadi.periodic.problem.HOM_TOL`, relative, the
+families' own), the period is doubled again: the orbit is followed along its family at the same
+second parameter to twice its period, and the curve goes on from there, its meshes adapted to
+``mesh_tol``. The curve's accuracy is so a tolerance, not the start's period.
 :class:`FixedPeriodProblem` is the collocation problem of
 :class:`~flutter_casadi.periodic.problem.PeriodicProblem` with the period a datum and the second
 parameter in the period's slot of the unknowns, so that meshes, remeshing, Floquet multipliers and
@@ -35,13 +37,14 @@ from ..core.branch import Branch, Point, SpecialPoint
 from ..core.continuation import Settings, continue_branch
 from ..core.curves import CurvePlane, continue_curve
 from ..core.problem import Event
-from ..core.sparse import solve_sparse, unit
+from ..core.sparse import unit
 from ..errors import InputError
 from ..model.ode import Model
 from .collocation.mesh import Mesh
 from .problem import HOM_TOL, PeriodicProblem
 
 LENGTHENINGS = 6  # doublings of the period at one point at most (64 times its period)
+UNKNOWN = float("nan")  # the error estimate where the companion orbit could not be corrected
 # the family followed to twice the period at a fixed second parameter: steps in log T (the period is
 # weighted by 1 / T), ln 2 in some ten steps
 LENGTHENING = Settings(ds=0.02, ds_max=0.1, max_steps=400, corrector="newton", locate_events=False)
@@ -54,8 +57,9 @@ class FixedPeriodProblem(PeriodicProblem):
     :class:`PeriodicProblem` keeps ``T``); ``u_orbit`` is a first orbit in the periodic layout
     ``[profile, T, param]`` on ``mesh``, whose ``T`` becomes the fixed period; the other parameters
     (and ``second``'s first value) are ``params``. With ``hom_tol`` (relative), an accepted orbit
-    whose :meth:`distance_to_homoclinic` exceeds it is taken to a longer period (:meth:`meeting_tolerance`);
-    None: the period stays fixed. ``mesh_tol``: the collocation error the meshes are adapted to.
+    whose :meth:`distance_to_homoclinic` exceeds it is taken to a longer period
+    (:meth:`meeting_tolerance`); None: the period stays fixed and is not checked. ``mesh_tol``: the
+    collocation error the meshes are adapted to.
     """
 
     kind = "periodic"
@@ -83,7 +87,8 @@ class FixedPeriodProblem(PeriodicProblem):
         self.max_period = None
         self.hom_tol, self.mesh_tol = hom_tol, mesh_tol
         self.lengthened: list[str] = []  # where the period was doubled (notes of the curve)
-        self._error: tuple[np.ndarray, float] | None = None  # the last orbit's distance_to_homoclinic
+        self.companion: tuple[PeriodicProblem, np.ndarray] | None = None  # at most half the period
+        self.start_companion: tuple[PeriodicProblem, Mesh, np.ndarray] | None = None
         u = np.array(u_orbit, float)
         u[lay.period] = self.params[second]
         self.start = u
@@ -150,11 +155,14 @@ class FixedPeriodProblem(PeriodicProblem):
     def data(self) -> np.ndarray:
         return np.append(super().data(), self.period_value)
 
-    def multipliers(self, u: np.ndarray) -> np.ndarray:
-        from .collocation.floquet import floquet_multipliers
+    def periodic_pair(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The periodic system's ``(u, data)``: ``T`` from the data, ``second`` into the parameters."""
+        return self._mapped(u, self.data())
 
-        uu, dd = self._mapped(u, self.data())
-        return floquet_multipliers(self.system.jacobian_blocks(uu, dd), self.layout.n_states)
+    def natural_parameters(self, u: np.ndarray) -> np.ndarray:
+        return self.model.parameter_vector(
+            {**self.params, self.second: float(u[self.layout.period]), self.parameters[0]: self.natural(u)}
+        )
 
     def orbit_data(self, u: np.ndarray) -> dict:
         d = super().orbit_data(u)
@@ -169,62 +177,87 @@ class FixedPeriodProblem(PeriodicProblem):
     def restart(self) -> None:
         super().restart()
         self.period_value = self.start_period
+        if self.start_companion is not None:
+            family, mesh, orbit = self.start_companion
+            family.mesh, family.params[self.second] = mesh, float(self.start[self.layout.period])
+            family.reference = family.layout.profile_of(orbit).copy()
+            self.companion = (family, orbit)
 
     def distance_to_homoclinic(self, u: np.ndarray) -> float:
-        """``T |d q1 / d T|`` at orbit ``u``, along the one-parameter family of orbits at its second
-        parameter: the estimate of ``|q1 - q1_hom|`` (the module's docstring). From the family's
-        tangent with ``dT = 1``: ``[G_u; e_T^T] v = e_last`` in the periodic layout."""
-        if self._error is not None and np.array_equal(self._error[0], u):
-            return self._error[1]
-        lay = self.layout
-        uu, dd = self._mapped(u, self.data())
-        bordered = self.system.numeric.bordered_jacobian(uu, dd, unit(lay.size, lay.period))
-        v = solve_sparse(bordered, unit(lay.size, -1), **self.lu_options)
-        error = float(self.period_value * abs(v[lay.parameter]))
-        self._error = (np.array(u, float), error)
-        return error
+        """``|q1(u) - q1'|``, ``q1'`` the parameter of the companion orbit (of at most half the period,
+        at ``u``'s second parameter, corrected there from the last one on a mesh graded to it): the
+        estimate of ``|q1 - q1_hom|`` (the module's docstring); NaN where the companion fails (or
+        there is none)."""
+        if self.companion is None:
+            return UNKNOWN
+        family, orbit = self.companion
+        q2, lay = float(u[self.layout.period]), self.layout
+        if family.params[self.second] != q2:
+            mesh, before, reference = family.mesh, family.params[self.second], family.reference
+            guess = np.array(orbit, float)
+            guess[family.parameter_index] = u[lay.parameter]
+            family.params[self.second] = q2
+            moved = family.orbit_at(guess, "period", float(orbit[family.layout.period]))
+            if moved is None:
+                family.mesh, family.params[self.second], family.reference = mesh, before, reference
+                return UNKNOWN
+            self.companion = family, orbit = (family, moved)
+        return float(abs(u[lay.parameter] - orbit[family.parameter_index]))
 
     def meeting_tolerance(self, u: np.ndarray) -> np.ndarray:
-        """Orbit ``u`` if its :meth:`distance_to_homoclinic` meets ``hom_tol``; else the orbit of the same
-        second parameter at twice the period (then four times, ... up to :data:`LENGTHENINGS`
-        doublings) that meets it, on the mesh it was reached on (the problem's period and mesh
-        switched to it). Where the family does not reach the longer period, the last orbit reached."""
+        """Orbit ``u`` if its :meth:`distance_to_homoclinic` meets ``hom_tol`` (or cannot be
+        estimated); else the orbit of the same second parameter at twice the period (then four times,
+        ... up to :data:`LENGTHENINGS` doublings), the orbit before each doubling its companion, on
+        the mesh it was reached on (the problem's period and mesh switched to it). Without a
+        companion, ``u`` is doubled once first. Where the family does not reach the longer period,
+        the last orbit reached."""
+        if self.hom_tol is None:
+            return u
+        if self.companion is None:
+            u = self._doubled(u)
         for _ in range(LENGTHENINGS):
-            if self.hom_tol is None or self.distance_to_homoclinic(u) <= self.hom_tol * (
+            if self.hom_tol is None or not self.distance_to_homoclinic(u) > self.hom_tol * (
                 1 + abs(u[self.layout.parameter])
             ):
                 return u
-            longer = self._doubled(u)
-            if longer is None:
-                return u
-            u = longer
+            u = self._doubled(u)
         return u
 
-    def _doubled(self, u: np.ndarray) -> np.ndarray | None:
-        """The orbit at the second parameter of ``u`` and (just past) twice its period, followed along
-        that family from ``u``; the problem's mesh and period set to it. None (with a note) if the
-        family stops first."""
+    def _family_through(self, u: np.ndarray) -> tuple[PeriodicProblem, np.ndarray]:
+        """The one-parameter family (in ``q1``) at ``u``'s second parameter and its orbit ``u``, in
+        the periodic layout on the current mesh."""
         lay, (q1, q2) = self.layout, self.parameters
         orbit = np.array(u, float)
         orbit[lay.period] = self.period_value
         family = PeriodicProblem(self.model, q1, {**self.params, q2: float(u[lay.period])}, self.mesh,
                                  orbit, self.adapt_every)  # fmt: skip
         family.test_names, family.mesh_tol = (), self.mesh_tol
+        return family, orbit
+
+    def _doubled(self, u: np.ndarray) -> np.ndarray:
+        """The orbit at the second parameter of ``u`` and (just past) twice its period, followed along
+        that family from ``u`` and graded; ``u`` becomes the companion, the problem's mesh and period
+        are set to the new orbit. If the family stops first, ``u`` (with a note, and ``hom_tol`` set
+        to None: no further attempts)."""
+        family, orbit = self._family_through(u)
         family.max_period = 2.0 * self.period_value
-        branch = continue_branch(family, orbit, unit(lay.size, lay.period), LENGTHENING)
+        branch = continue_branch(family, orbit, unit(orbit.size, family.layout.period), LENGTHENING)
         interrupt.check()
-        where = f"{q2} = {u[lay.period]:.10g}"
-        if family.blown_up is None:
+        where = f"{self.second} = {u[self.layout.period]:.10g}"
+        longer, end = None, family.blown_up
+        if end is not None:  # on a mesh graded to it (the family's mesh lags it)
+            longer = family.orbit_at(end, "period", float(end[family.layout.period]))
+        if longer is None:
             self.lengthened.append(
                 f"the period {self.period_value:.6g} at {where} not doubled (the family stopped: "
-                f"{branch.stop_reason}): the estimated homoclinic error there, "
-                f"{self.distance_to_homoclinic(u):.2g}, is above the tolerance"
+                f"{branch.stop_reason}, or its last orbit failed on a graded mesh); the homoclinic error "
+                f"there is estimated at {self.distance_to_homoclinic(u):.2g}"
             )
-            self.hom_tol = None  # no further attempts: the curve goes on at this period
-            return None
-        longer = np.array(family.blown_up, float)
-        self.mesh, self.period_value = family.mesh, float(longer[lay.period])
-        longer[self.layout.period] = u[lay.period]
+            self.hom_tol = None
+            return u
+        self.companion, q2 = self._family_through(u), u[self.layout.period]
+        self.mesh, self.period_value = family.mesh, float(longer[family.layout.period])
+        longer[self.layout.period] = q2
         self.reference = self.layout.profile_of(longer).copy()
         self.lengthened.append(f"period {self.period_value:.6g} from {where}")
         return longer
@@ -253,7 +286,7 @@ class FixedPeriodProblem(PeriodicProblem):
         """The fixed-period problem through a computed orbit ``point`` of ``problem`` (its HOM point, say)."""
         mesh = Mesh(point.info["mesh"], point.info["ncol"])
         param = problem.parameters[0]
-        params = {**problem.params, param: float(point.u[problem.parameter_index])}
+        params = {**problem.params, param: float(point.values[param])}
         return cls(problem.model, (param, second), params, mesh, point.u, problem.adapt_every, hom_tol,
                    problem.mesh_tol)  # fmt: skip
 
@@ -265,9 +298,10 @@ def homoclinic_curve(
     (:func:`~flutter_casadi.periodic.curves.cycle_bifurcation_curve` builds it for a HOM point).
 
     The long-period orbit is followed at fixed period ``T`` in both of the plane's parameters
-    ``(q1, q2)``, both ways until the curve leaves a range or the corrector fails, its period doubled
-    first at the start and then wherever the estimated error in ``q1`` exceeds ``problem.hom_tol``
-    (the module's docstring). The curve's kind is ``HOM``; its points carry ``q1``, ``q2``,
+    ``(q1, q2)``, both ways until the curve leaves a range or the corrector fails. With
+    ``problem.hom_tol``, from twice the start orbit's period (the start orbit its first companion),
+    doubled again wherever the estimated error in ``q1`` exceeds the tolerance (the module's
+    docstring). The curve's kind is ``HOM``; its points carry ``q1``, ``q2``,
     ``period``, ``max_NAME``/``min_NAME`` and ``info["homoclinic_error"]``; the plane's marks are
     labelled UZ; a note says where the period was doubled. Linear scales only.
     """
@@ -275,6 +309,9 @@ def homoclinic_curve(
         raise InputError("homoclinic curves are continued on linear scales only")
     problem.start = problem.meeting_tolerance(problem.start)
     problem.start_mesh, problem.start_period = problem.mesh, problem.period_value
+    if problem.companion is not None:
+        family, orbit = problem.companion
+        problem.start_companion = (family, family.mesh, orbit)
     indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
     curve = continue_curve(

@@ -72,6 +72,7 @@ SHRUNK = 0.01  # a located orbit this much smaller than both points' is the Hopf
 # there the tangent of a zero that is no crossing (the row normal to it, at a sharp fold) is this near
 # normal to the row
 CROSSING_BRACKET, CROSSING_COSINE = 0.05, 1e-3
+GRADINGS = 8  # at most, mesh adaptations (each corrected) of an orbit at a given value
 HOM_TOL = 1e-7  # a parameter moving less than this (relative) while the period doubles: HOM
 TAIL_TOL = 100 * HOM_TOL  # past the HOM threshold, detections within this drift are on the tail
 VERTICAL = 1e-9  # a family whose parameter moved less than this (relative) while it grew is vertical
@@ -260,6 +261,33 @@ class PeriodicProblem(ContinuationProblem):
             system, guess, NEWTON_TOL, NEWTON_TOL, max_iter=20, what=what, lu_options=self.lu_options
         ).x
 
+    def orbit_at(self, guess: np.ndarray, key: str, value: float) -> np.ndarray | None:
+        """The orbit near ``guess`` whose parameter (``key`` its name) or period (``key == "period"``)
+        is ``value``, on a mesh graded to it: corrected, then remeshed and corrected again until the
+        other of the two moves less than ``1e-10`` (relative), at most :data:`GRADINGS` times (a
+        branch's meshes lag its orbits); None if Newton fails. The problem is left on that mesh."""
+        target = value if key == "period" else to_internal(value, self.scale)
+
+        def indices() -> tuple[int, int]:  # (the pinned, the other) in the current mesh's layout
+            period, parameter = self.layout.period, self.parameter_index
+            return (period, parameter) if key == "period" else (parameter, period)
+
+        def pinned(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            u = np.array(u, float)
+            u[indices()[0]] = target
+            return u, unit(self.layout.size, indices()[0])
+
+        try:
+            u = self.correct(*pinned(guess), "orbit at a given value")
+            for _ in range(GRADINGS):
+                before = u[indices()[1]]
+                u = self.correct(*pinned(self.remesh(u)), "orbit at a given value")
+                if abs(u[indices()[1]] - before) <= 1e-10 * (1 + abs(before)):
+                    break
+        except ConvergenceError:
+            return None
+        return u
+
     def fix_parameter(self) -> np.ndarray:
         """The row that keeps the continuation parameter fixed in :meth:`correct`."""
         row = np.zeros(self.layout.size)
@@ -310,7 +338,7 @@ class PeriodicProblem(ContinuationProblem):
         last = self.__dict__.get("_last_errors")
         if last is not None and last[:2] == (self.mesh, self.params) and np.array_equal(last[2], u):
             return last[3]
-        errors = defect_errors(self.system.defects(u, self.data()), self.layout.profile_of(u))
+        errors = defect_errors(self.system.defects(*self.periodic_pair(u)), self.layout.profile_of(u))
         self._last_errors = (self.mesh, dict(self.params), np.array(u, float), errors)
         return errors
 
@@ -500,15 +528,23 @@ class PeriodicProblem(ContinuationProblem):
         ``exp(int_0^T tr f_y dt)`` (their product), a quadrature that stays accurate where the
         monodromy matrix does not (a canard's repelling stretches amplify its errors by ``e^T``)."""
         n = self.layout.n_states
-        mu = floquet_multipliers(self.system.jacobian_blocks(u, self.data()), n)
+        uu, data = self.periodic_pair(u)
+        mu = floquet_multipliers(self.system.jacobian_blocks(uu, data), n)
         error = float(abs(mu[trivial_index(mu)] - 1.0))
         if n == 2:
-            product = liouville_product(self.mesh, self.layout.profile_of(u), float(u[self.layout.period]),
-                                        self.model.divergence, self._natural_parameters(u))  # fmt: skip
+            product = liouville_product(self.mesh, self.layout.profile_of(u), float(uu[self.layout.period]),
+                                        self.model.divergence, self.natural_parameters(u))  # fmt: skip
             mu = np.array(sorted([1.0, product], key=abs, reverse=True), dtype=complex)
         return mu, error
 
-    def _natural_parameters(self, u: np.ndarray) -> np.ndarray:
+    def periodic_pair(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(u, data)`` of the collocation system (``u = [profile, T, param]``) for this problem's
+        unknowns ``u``: the system's defects, transfer matrices and error estimates are evaluated there
+        (a subclass with other unknowns maps them)."""
+        return u, self.data()
+
+    def natural_parameters(self, u: np.ndarray) -> np.ndarray:
+        """The model's parameter vector at ``u`` (natural units)."""
         return self.model.parameter_vector({**self.params, self.parameters[0]: self.natural(u)})
 
     def orbit_data(self, u: np.ndarray) -> dict:

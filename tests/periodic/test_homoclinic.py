@@ -75,14 +75,17 @@ def test_fixed_period_continuation_follows_the_homoclinic_curve():
     assert uz.params["r"] == pytest.approx(family.special[-2].params["r"], abs=1e-6)
 
 
-@pytest.mark.parametrize("period", [2.0, 4.0])
-def test_a_short_orbit_is_lengthened_to_the_homoclinic_tolerance(period):
+@pytest.mark.parametrize(("period", "mesh_tol"), [(2.0, None), (4.0, 1e-6)])
+def test_a_short_orbit_is_lengthened_to_the_homoclinic_tolerance(period, mesh_tol):
     """An orbit of the Lorenz family far from its homoclinic explosion (r off r_hom by 0.26 at period
     2, by 7e-4 at period 4), the start of a homoclinic curve, has its period doubled until the
-    estimated error meets the HOM tolerance; its r is then the published r_hom to 5e-8 (its digits)."""
+    estimated error meets the HOM tolerance; its r is then the published r_hom to 5e-8 (its digits).
+    On a fixed mesh, or on meshes adapted to ``mesh_tol`` (the family's orbits, and the one started
+    from, on meshes of other NTST than the last)."""
     from flutter_casadi.periodic.homoclinic import FixedPeriodProblem
 
     problem = hopf_start(lorenz())
+    problem.mesh_tol = mesh_tol
     branch = continue_orbits(problem, 5.0, 30.0, settings=Settings(ds=0.05, ds_max=1.0, max_steps=400))
     k = int(np.argmin(np.abs(branch.column("period") - period)))
     assert abs(branch.points[k].values["r"] - R_HOM) > 5e-4
