@@ -37,6 +37,7 @@ class StopReason(StrEnum):
     COLLAPSED = "collapsed"  # the orbits shrank onto an equilibrium (a Hopf point)
     DIVERGED = "diverged"  # the solution grew by orders of magnitude beyond the problem's scales
     SPECIAL_POINT = "special_point"  # the curve ended at a codimension-two point it cannot pass
+    TOLERANCE = "tolerance"  # an accuracy the branch's points must meet could no longer be met
     MAX_STEPS = "max_steps"
     CORRECTOR_FAILED = "corrector_failed"  # no convergence with the step at its minimum
     POINT_FAILED = "point_failed"  # a corrected point's own output (its spectrum, say) failed

@@ -33,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 from ..core import interrupt
-from ..core.branch import Branch, Point, SpecialPoint
+from ..core.branch import Branch, Point, SpecialPoint, Stop, StopReason
 from ..core.continuation import Settings, continue_branch
 from ..core.curves import CurvePlane, continue_curve
 from ..core.problem import Event
@@ -43,7 +43,8 @@ from ..model.ode import Model
 from .collocation.mesh import Mesh
 from .problem import HOM_TOL, PeriodicProblem
 
-LENGTHENINGS = 6  # doublings of the period at one point at most (64 times its period)
+LONGEST = 64.0  # the period may grow to this many times the first orbit's (six doublings)
+COMPANION_STEPS = (1, 2, 4, 8)  # the companion moved to the next point in so many steps, in turn
 UNKNOWN = float("nan")  # the error estimate where the companion orbit could not be corrected
 # the family followed to twice the period at a fixed second parameter: steps in log T (the period is
 # weighted by 1 / T), ln 2 in some ten steps
@@ -88,6 +89,8 @@ class FixedPeriodProblem(PeriodicProblem):
         self.hom_tol, self.mesh_tol = hom_tol, mesh_tol
         self.lengthened: list[str] = []  # where the period was doubled (notes of the curve)
         self.companion: tuple[PeriodicProblem, np.ndarray] | None = None  # at most half the period
+        self.first_period = self.period_value  # the period doublings are bounded by
+        self.unmet: str | None = None  # why the tolerance can no longer be met (the curve ends)
         self.start_companion: tuple[PeriodicProblem, Mesh, np.ndarray] | None = None
         u = np.array(u_orbit, float)
         u[lay.period] = self.params[second]
@@ -176,7 +179,7 @@ class FixedPeriodProblem(PeriodicProblem):
 
     def restart(self) -> None:
         super().restart()
-        self.period_value = self.start_period
+        self.period_value, self.unmet = self.start_period, None
         if self.start_companion is not None:
             family, mesh, orbit = self.start_companion
             family.mesh, family.params[self.second] = mesh, float(self.start[self.layout.period])
@@ -185,43 +188,72 @@ class FixedPeriodProblem(PeriodicProblem):
 
     def distance_to_homoclinic(self, u: np.ndarray) -> float:
         """``|q1(u) - q1'|``, ``q1'`` the parameter of the companion orbit (of at most half the period,
-        at ``u``'s second parameter, corrected there from the last one on a mesh graded to it): the
+        at ``u``'s second parameter, moved there from the last one, :meth:`_move_companion`): the
         estimate of ``|q1 - q1_hom|`` (the module's docstring); NaN where the companion fails (or
         there is none)."""
         if self.companion is None:
             return UNKNOWN
+        lay = self.layout
+        if not self._move_companion(float(u[lay.period]), float(u[lay.parameter])):
+            return UNKNOWN
         family, orbit = self.companion
-        q2, lay = float(u[self.layout.period]), self.layout
-        if family.params[self.second] != q2:
-            mesh, before, reference = family.mesh, family.params[self.second], family.reference
-            guess = np.array(orbit, float)
-            guess[family.parameter_index] = u[lay.parameter]
-            family.params[self.second] = q2
-            moved = family.orbit_at(guess, "period", float(orbit[family.layout.period]))
-            if moved is None:
-                family.mesh, family.params[self.second], family.reference = mesh, before, reference
-                return UNKNOWN
-            self.companion = family, orbit = (family, moved)
         return float(abs(u[lay.parameter] - orbit[family.parameter_index]))
+
+    def _move_companion(self, q2: float, q1: float) -> bool:
+        """The companion orbit corrected at second parameter ``q2`` (``q1`` the curve's there, the
+        guess) on a mesh graded to it: in one step, else in 2, 4 or 8 equal steps of ``q2``; False
+        (the companion left as it was) if none converges."""
+        family, orbit = self.companion
+        here = family.params[self.second]
+        if here == q2:
+            return True
+        kept = (family.mesh, family.reference)
+        k1, period = family.parameter_index, float(orbit[family.layout.period])
+        for pieces in COMPANION_STEPS:
+            moved = orbit
+            for k in range(1, pieces + 1):
+                guess = np.array(moved, float)
+                guess[family.parameter_index] = orbit[k1] + (q1 - orbit[k1]) * k / pieces
+                family.params[self.second] = here + (q2 - here) * k / pieces
+                moved = family.orbit_at(guess, "period", period)
+                if moved is None:
+                    break
+            if moved is not None:
+                self.companion = (family, moved)
+                return True
+            (family.mesh, family.reference), family.params[self.second] = kept, here
+        return False
 
     def meeting_tolerance(self, u: np.ndarray) -> np.ndarray:
         """Orbit ``u`` if its :meth:`distance_to_homoclinic` meets ``hom_tol`` (or cannot be
         estimated); else the orbit of the same second parameter at twice the period (then four times,
-        ... up to :data:`LENGTHENINGS` doublings), the orbit before each doubling its companion, on
-        the mesh it was reached on (the problem's period and mesh switched to it). Without a
-        companion, ``u`` is doubled once first. Where the family does not reach the longer period,
-        the last orbit reached."""
+        ...), the orbit before each doubling its companion, on the mesh it was reached on (the
+        problem's period and mesh switched to it). Without a companion, ``u`` is doubled once first.
+        Where the period would pass :data:`LONGEST` times the start's, or the family does not reach
+        it, ``u`` itself, and ``unmet`` says why (the curve ends there, :meth:`end_of_branch`)."""
         if self.hom_tol is None:
             return u
         if self.companion is None:
             u = self._doubled(u)
-        for _ in range(LENGTHENINGS):
-            if self.hom_tol is None or not self.distance_to_homoclinic(u) > self.hom_tol * (
-                1 + abs(u[self.layout.parameter])
-            ):
+        while self.unmet is None:
+            error = self.distance_to_homoclinic(u)
+            if not error > self.hom_tol * (1 + abs(u[self.layout.parameter])):
+                return u
+            if 2.0 * self.period_value > LONGEST * self.first_period:
+                self.unmet = (
+                    f"the homoclinic error {error:.2g} is above the tolerance at period "
+                    f"{self.period_value:.6g}, and a longer period would pass {LONGEST:g} times the "
+                    f"first ({self.first_period:.6g})"
+                )
                 return u
             u = self._doubled(u)
         return u
+
+    def end_of_branch(self, u: np.ndarray) -> Stop | None:
+        """The periodic problem's ends, and the homoclinic tolerance no longer met (``unmet``)."""
+        if self.unmet is not None:
+            return Stop(StopReason.TOLERANCE, self.unmet)
+        return super().end_of_branch(u)
 
     def _family_through(self, u: np.ndarray) -> tuple[PeriodicProblem, np.ndarray]:
         """The one-parameter family (in ``q1``) at ``u``'s second parameter and its orbit ``u``, in
@@ -237,8 +269,7 @@ class FixedPeriodProblem(PeriodicProblem):
     def _doubled(self, u: np.ndarray) -> np.ndarray:
         """The orbit at the second parameter of ``u`` and (just past) twice its period, followed along
         that family from ``u`` and graded; ``u`` becomes the companion, the problem's mesh and period
-        are set to the new orbit. If the family stops first, ``u`` (with a note, and ``hom_tol`` set
-        to None: no further attempts)."""
+        are set to the new orbit. If the family stops first, ``u``, and ``unmet`` says so."""
         family, orbit = self._family_through(u)
         family.max_period = 2.0 * self.period_value
         branch = continue_branch(family, orbit, unit(orbit.size, family.layout.period), LENGTHENING)
@@ -248,12 +279,10 @@ class FixedPeriodProblem(PeriodicProblem):
         if end is not None:  # on a mesh graded to it (the family's mesh lags it)
             longer = family.orbit_at(end, "period", float(end[family.layout.period]))
         if longer is None:
-            self.lengthened.append(
-                f"the period {self.period_value:.6g} at {where} not doubled (the family stopped: "
-                f"{branch.stop_reason}, or its last orbit failed on a graded mesh); the homoclinic error "
-                f"there is estimated at {self.distance_to_homoclinic(u):.2g}"
+            self.unmet = (
+                f"the period {self.period_value:.6g} at {where} not doubled for the homoclinic tolerance "
+                f"(the family stopped: {branch.stop_reason}, or its last orbit failed on a graded mesh)"
             )
-            self.hom_tol = None
             return u
         self.companion, q2 = self._family_through(u), u[self.layout.period]
         self.mesh, self.period_value = family.mesh, float(longer[family.layout.period])

@@ -97,6 +97,24 @@ def test_a_short_orbit_is_lengthened_to_the_homoclinic_tolerance(period, mesh_to
     assert u[fixed.layout.parameter] == pytest.approx(R_HOM, abs=5e-8)
 
 
+def test_a_tolerance_no_period_can_meet_ends_the_curve_with_that_reason():
+    """With a tolerance below what any period within 64 times the first meets, the curve of the Lorenz
+    HOM orbit stops at its start, both ways, on the reason ``tolerance``, not after points it cannot
+    vouch for."""
+    from flutter_casadi.core.branch import StopReason
+    from flutter_casadi.core.curves import CurvePlane
+    from flutter_casadi.periodic.homoclinic import LONGEST, FixedPeriodProblem, homoclinic_curve
+
+    problem = hopf_start(lorenz())
+    branch = continue_orbits(problem, 5.0, 30.0, settings=Settings(ds=0.05, ds_max=1.0, max_steps=400))
+    hom = branch.points[branch.special[-2].index]
+    fixed = FixedPeriodProblem.from_orbit_point(problem, hom, "b", hom_tol=1e-30)
+    curve = homoclinic_curve(fixed, CurvePlane(["r", "b"], [(5.0, 30.0), (2.5, 2.8)]))
+    assert [stop.reason for stop in curve.stops] == [StopReason.TOLERANCE] * 2, curve.stop_reason
+    assert "above the tolerance" in curve.stop_reason and curve.n_points <= 3
+    assert hom.values["period"] < curve.column("period").max() <= LONGEST * hom.values["period"]
+
+
 def test_periodic_start_key_is_checked(tmp_path):
 
     from flutter_casadi.errors import InputError
