@@ -275,15 +275,17 @@ class FixedPeriodProblem(PeriodicProblem):
         branch = continue_branch(family, orbit, unit(orbit.size, family.layout.period), LENGTHENING)
         interrupt.check()
         where = f"{self.second} = {u[self.layout.period]:.10g}"
-        longer, end = None, family.blown_up
-        if end is not None:  # on a mesh graded to it (the family's mesh lags it)
-            longer = family.orbit_at(end, "period", float(end[family.layout.period]))
-        if longer is None:
+        end = family.blown_up
+        if end is None:
             self.unmet = (
                 f"the period {self.period_value:.6g} at {where} not doubled for the homoclinic tolerance "
-                f"(the family stopped: {branch.stop_reason}, or its last orbit failed on a graded mesh)"
+                f"(its family stopped first: {branch.stop_reason})"
             )
             return u
+        mesh, reference = family.mesh, family.reference
+        longer = family.orbit_at(end, "period", float(end[family.layout.period]))  # graded: meshes lag
+        if longer is None:  # (its own mesh's error is measured with it)
+            longer, family.mesh, family.reference = end, mesh, reference
         self.companion, q2 = self._family_through(u), u[self.layout.period]
         self.mesh, self.period_value = family.mesh, float(longer[family.layout.period])
         longer[self.layout.period] = q2

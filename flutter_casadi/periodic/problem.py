@@ -502,14 +502,18 @@ class PeriodicProblem(ContinuationProblem):
 
     def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Update the phase reference; equidistribute the mesh every ``adapt_every`` steps, and at once
-        on more intervals where the orbit needs them for ``mesh_tol``."""
+        where the orbit misses ``mesh_tol`` on it (on the intervals it needs for the tolerance)."""
         self.steps += 1
         self._ranges.append(self.ranges(u))
         self._lambdas.append(float(u[self.parameter_index]))
         self._periods.append(float(u[self.layout.period]))
         self.period_scale = self._periods[-1]
         need = self.intervals_needed(u)
-        if need != self.mesh.ntst or (self.adapt_every and self.steps % self.adapt_every == 0):
+        due = self.adapt_every and (
+            self.steps % self.adapt_every == 0
+            or (self.mesh_tol is not None and np.max(self.interval_errors(u)) > self.mesh_tol)
+        )
+        if need != self.mesh.ntst or due:
             u, tangent = self.remesh(u, tangent, need)
         else:
             self.reference = self.layout.profile_of(u).copy()
