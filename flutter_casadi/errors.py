@@ -31,6 +31,11 @@ class SingularSolutionError(ConvergenceError):
     numerically singular at its solution (a defining system at a degenerate point)."""
 
 
+class ToleranceError(ConvergenceError):
+    """A point cannot be brought within an accuracy its branch must meet (a homoclinic curve whose
+    error would need a longer period than it may take): the branch ends before it."""
+
+
 def one_line(exc: BaseException, typed: bool = False) -> str:
     """An exception's message on one line (its type's name if it has none); with ``typed``, one not
     of this project is prefixed by its type's name (a fault, not the user's input)."""

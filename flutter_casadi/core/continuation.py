@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, ToleranceError
 from . import interrupt
 from .branch import Branch, SpecialPoint, Stop, StopReason, join_opposite
 from .newton import newton
@@ -218,7 +218,8 @@ def continue_branch(
             try:
                 _accept(problem, branch, state, settings)
             except (ConvergenceError, np.linalg.LinAlgError) as exc:  # the point's own output failed
-                branch.end(StopReason.POINT_FAILED, f"stopped at {_where(problem, state.u)}: {exc}")
+                reason = StopReason.TOLERANCE if isinstance(exc, ToleranceError) else StopReason.POINT_FAILED
+                branch.end(reason, f"stopped at {_where(problem, state.u)}: {exc}")
                 break
             w = problem.weights()
             start = problem.on_current(branch.points[0])

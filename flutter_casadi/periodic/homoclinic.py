@@ -33,12 +33,12 @@ import casadi as ca
 import numpy as np
 
 from ..core import interrupt
-from ..core.branch import Branch, Point, SpecialPoint, Stop, StopReason
+from ..core.branch import Branch, Point, SpecialPoint
 from ..core.continuation import Settings, continue_branch
 from ..core.curves import CurvePlane, continue_curve
 from ..core.problem import Event
 from ..core.sparse import unit
-from ..errors import InputError
+from ..errors import InputError, ToleranceError
 from ..model.ode import Model
 from .collocation.mesh import Mesh
 from .problem import HOM_TOL, PeriodicProblem
@@ -230,7 +230,7 @@ class FixedPeriodProblem(PeriodicProblem):
         ...), the orbit before each doubling its companion, on the mesh it was reached on (the
         problem's period and mesh switched to it). Without a companion, ``u`` is doubled once first.
         Where the period would pass :data:`LONGEST` times the start's, or the family does not reach
-        it, ``u`` itself, and ``unmet`` says why (the curve ends there, :meth:`end_of_branch`)."""
+        it, ``u`` itself, and ``unmet`` says why (the curve ends before it, :meth:`accept`)."""
         if self.hom_tol is None:
             return u
         if self.companion is None:
@@ -248,12 +248,6 @@ class FixedPeriodProblem(PeriodicProblem):
                 return u
             u = self._doubled(u)
         return u
-
-    def end_of_branch(self, u: np.ndarray) -> Stop | None:
-        """The periodic problem's ends, and the homoclinic tolerance no longer met (``unmet``)."""
-        if self.unmet is not None:
-            return Stop(StopReason.TOLERANCE, self.unmet)
-        return super().end_of_branch(u)
 
     def _family_through(self, u: np.ndarray) -> tuple[PeriodicProblem, np.ndarray]:
         """The one-parameter family (in ``q1``) at ``u``'s second parameter and its orbit ``u``, in
@@ -295,10 +289,14 @@ class FixedPeriodProblem(PeriodicProblem):
 
     def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The periodic problem's acceptance (phase reference, mesh), then the period doubled where
-        the orbit misses ``hom_tol`` (:meth:`meeting_tolerance`), the tangent carried onto it."""
+        the orbit misses ``hom_tol`` (:meth:`meeting_tolerance`), the tangent carried onto it; a
+        :class:`~flutter_casadi.errors.ToleranceError` (the branch ends before the point) where it
+        cannot be met."""
         u, tangent = super().accept(u, tangent)
         mesh = self.mesh
         longer = self.meeting_tolerance(u)
+        if self.unmet is not None and self.steps > 1:  # (the start is kept: the curve ends after it)
+            raise ToleranceError(self.unmet)
         if longer is u:
             return u, tangent
         return self._on_new_mesh(longer, self._onto_mesh(tangent, mesh))

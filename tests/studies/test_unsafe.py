@@ -1,6 +1,7 @@
 """The unsafe region: interval algebra, the region of the Bautin normal form against its closed form,
 its folds on the two-parameter fold curve, simulations either side of its boundary; and (slow) the
-basic freeplay model's region at five K_psi against its F1' curve and simulations."""
+basic freeplay model's region at five K_psi against its F1' curve and simulations, and its
+diagrams' homoclinic values against the homoclinic curves."""
 
 from __future__ import annotations
 
@@ -211,6 +212,25 @@ def test_basic_freeplay_outer_boundary_is_F1(tmp_path):
             run = simulate(model, {**params, "K_theta": k_theta}, cycles[s.value], (0.0, 300.0),
                            np.linspace(270.0, 300.0, 3001), method="cvodes")  # fmt: skip
             assert (np.ptp(run.y[:, 0]) > 1e-3) == inside, (s.value, k_theta, np.ptp(run.y[:, 0]))
+
+
+@pytest.mark.slow
+def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path):
+    """At five K_psi over the unsafe region, every HOM value of the one-parameter diagram (the Hopf
+    family and the bowtie both end at the homoclinic orbit) is the K_theta of a homoclinic curve at
+    that K_psi, to 1e-6: the curves' points meet the families' own HOM tolerance, their period
+    doubled where it must be, and the curves end on that tolerance, not on max steps."""
+    result = run_problem(DATA / "fig14_homoclinic_reduced.toml", tmp_path / "out")
+    region, curves = result.results["unsafe"], result.results["homoclinic"]
+    on_curves = [marked(c, "K_theta", "K_psi") for c in curves]
+    for c in curves:
+        assert all(stop.reason.value in ("range_end", "tolerance") for stop in c.stops), c.stop_reason
+        assert np.nanmax(c.arrays()["homoclinic_error"]) <= 1e-7 * (1 + c.column("K_theta").max())
+    for s in region.slices:
+        assert len(s.homoclinic) >= 2, s.value
+        for value in s.homoclinic:
+            nearest = min(abs(value - marks[s.value]) for marks in on_curves if s.value in marks)
+            assert nearest < 1e-6, (s.value, value, nearest)
 
 
 def test_unsafe_region_over_a_study_grid(tmp_path):
