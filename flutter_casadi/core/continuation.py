@@ -215,11 +215,12 @@ def continue_branch(
             stop = _crossed_bound(problem, previous, state, bounds, settings, branch, marks)
             if stop is not None:
                 break
+            where = _where(problem, state.u)  # (before the problem may move it onto another mesh)
             try:
                 _accept(problem, branch, state, settings)
             except (ConvergenceError, np.linalg.LinAlgError) as exc:  # the point's own output failed
                 reason = StopReason.TOLERANCE if isinstance(exc, ToleranceError) else StopReason.POINT_FAILED
-                branch.end(reason, f"stopped at {_where(problem, state.u)}: {exc}")
+                branch.end(reason, f"stopped at {where}: {exc}")
                 break
             w = problem.weights()
             start = problem.on_current(branch.points[0])

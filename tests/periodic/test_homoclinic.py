@@ -106,6 +106,7 @@ def test_a_tolerance_no_period_can_meet_ends_the_curve_with_that_reason():
     from flutter_casadi.periodic.homoclinic import LONGEST, FixedPeriodProblem, homoclinic_curve
 
     problem = hopf_start(lorenz())
+    problem.mesh_tol = 1e-6  # (each doubling moves the orbit onto a mesh of another size)
     branch = continue_orbits(problem, 5.0, 30.0, settings=Settings(ds=0.05, ds_max=1.0, max_steps=400))
     hom = branch.points[branch.special[-2].index]
     fixed = FixedPeriodProblem.from_orbit_point(problem, hom, "b", hom_tol=1e-30)
