@@ -342,6 +342,7 @@ def continue_orbits(
         last = branch.points[-1]
         if last.values["period"] > 0.5 * hom_ratio * branch.points[0].values["period"]:
             problem.blown_up = problem.on_current(branch.points.pop())
+            problem.homoclinic_error = problem.parameter_drift(problem.blown_up)
             branch.special = [sp for sp in branch.special if sp.index < branch.n_points]
     if problem.blown_up is not None:
         _end_at_homoclinic(problem, branch, hom_ratio)

@@ -383,7 +383,7 @@ class PeriodicProblem(ContinuationProblem):
         """
         T = u[self.layout.period]
         if self.homoclinic_after is not None and self.homoclinic_after < T:
-            drift = self._parameter_drift(u)
+            drift = self.parameter_drift(u)
             if drift is not None and drift <= HOM_TOL * (1 + abs(self.natural(u))):
                 self.blown_up, self.homoclinic_error = np.array(u, float), drift
                 return Stop(
@@ -391,7 +391,7 @@ class PeriodicProblem(ContinuationProblem):
                     f"period {T:.6g}: the parameter moved {drift:.2g} while the period doubled",
                 )
         if self.max_period is not None and self.max_period < T:
-            self.blown_up, self.homoclinic_error = np.array(u, float), self._parameter_drift(u)
+            self.blown_up, self.homoclinic_error = np.array(u, float), self.parameter_drift(u)
             return Stop(StopReason.HOMOCLINIC, f"period {T:.6g} above max_period = {self.max_period:.6g}")
         if self.vertical_bpc is not None:
             return Stop(
@@ -426,10 +426,10 @@ class PeriodicProblem(ContinuationProblem):
         near = TAIL_TOL * (1 + abs(self.natural(u)))
         if len(self._folds) >= 2 and abs(self._folds[-1] - self._folds[-2]) <= near:
             return True
-        drift = self._parameter_drift(u)
+        drift = self.parameter_drift(u)
         return drift is not None and drift <= near
 
-    def _parameter_drift(self, u: np.ndarray) -> float | None:
+    def parameter_drift(self, u: np.ndarray) -> float | None:
         """``|lambda(u) - lambda_k|`` (natural units) for the last accepted orbit ``k`` of at most half
         ``u``'s period, or None if there is none: how far the parameter still moves as the period grows."""
         T = u[self.layout.period]

@@ -77,9 +77,10 @@ class Slice:
     amplitude in each; ``cycles`` and ``equilibria`` the intervals of stable cycles and stable
     equilibria; ``outer`` and ``linear`` the nonlinear and linear boundaries (NaN where the diagram
     has none); ``hopf``, ``folds``, ``homoclinic``: the HB values on the equilibria, the LPC and HOM
-    values on the cycles; ``end``: the end of the diagram's range on the stable equilibria's side
-    (the top for the flutter models: stiffer is safer); ``error``: why the
-    diagram failed, if it did.
+    values on the cycles, ``homoclinic_error`` each HOM value's drift over the last doubling of its
+    period (NaN if unknown: the estimate of its error, the families' HOM test); ``end``: the end of
+    the diagram's range on the stable equilibria's side (the top for the flutter models: stiffer is
+    safer); ``error``: why the diagram failed, if it did.
     """
 
     value: float
@@ -92,6 +93,7 @@ class Slice:
     hopf: list[float] = field(default_factory=list)
     folds: list[float] = field(default_factory=list)
     homoclinic: list[float] = field(default_factory=list)
+    homoclinic_error: list[float] = field(default_factory=list)
     end: float = math.nan
     error: str = ""
 
@@ -129,7 +131,8 @@ class UnsafeRegion:
     def arrays(self) -> dict[str, np.ndarray]:
         """Flat arrays for an NPZ: per slice ``values``, ``outer``, ``linear``; per interval
         ``interval_lo``, ``interval_hi``, ``interval_amplitude`` and the slice it is in, ``interval_slice``;
-        the same for the special values (``folds``, ``hopf``, ``homoclinic`` with ``*_slice``)."""
+        the same for the special values (``folds``, ``hopf``, ``homoclinic``, ``homoclinic_error``
+        with ``*_slice``)."""
         out: dict[str, np.ndarray] = {
             "values": self.values,
             self.second: self.values,
@@ -145,10 +148,9 @@ class UnsafeRegion:
         table = np.array(rows, dtype=float).reshape(-1, 4)
         out |= {"interval_slice": table[:, 0].astype(int), "interval_lo": table[:, 1],
                 "interval_hi": table[:, 2], "interval_amplitude": table[:, 3]}  # fmt: skip
-        for name in ("folds", "hopf", "homoclinic"):
-            pairs = np.array([(k, x) for k, s in enumerate(self.slices) for x in getattr(s, name)]).reshape(
-                -1, 2
-            )
+        for name in ("folds", "hopf", "homoclinic", "homoclinic_error"):
+            found = [(k, x) for k, s in enumerate(self.slices) for x in getattr(s, name)]
+            pairs = np.array([(k, math.nan if x is None else x) for k, x in found], float).reshape(-1, 2)
             out |= {name: pairs[:, 1], f"{name}_slice": pairs[:, 0].astype(int)}
         if self.outline is not None:
             shapes = self.outline.polygons or [np.zeros((0, 2))]
@@ -277,6 +279,11 @@ def region_slice(branches: Sequence[Branch], param: str, value: float, amplitude
     def special(kinds: Sequence[Branch], kind: str) -> list[float]:
         return sorted(float(sp.params[param]) for b in kinds for sp in b.special if sp.type == kind)
 
+    homs = sorted(
+        (float(sp.params[param]), float(sp.data.get("error", math.nan)))
+        for b in cycles for sp in b.special if sp.type == "HOM"
+    )  # fmt: skip
+
     return Slice(
         value,
         unsafe,
@@ -287,7 +294,8 @@ def region_slice(branches: Sequence[Branch], param: str, value: float, amplitude
         linear=_inner(stable[0], end) if stable else math.nan,
         hopf=special(equilibria, "HB"),
         folds=special(cycles, "LPC"),
-        homoclinic=special(cycles, "HOM"),
+        homoclinic=[value for value, _ in homs],
+        homoclinic_error=[error for _, error in homs],
         end=float(end),
     )
 
