@@ -215,12 +215,7 @@ def continue_branch(
             stop = _crossed_bound(problem, previous, state, bounds, settings, branch, marks)
             if stop is not None:
                 break
-            where = _where(problem, state.u)  # (before the problem may move it onto another mesh)
-            try:
-                _accept(problem, branch, state, settings)
-            except (ConvergenceError, np.linalg.LinAlgError) as exc:  # the point's own output failed
-                reason = StopReason.TOLERANCE if isinstance(exc, ToleranceError) else StopReason.POINT_FAILED
-                branch.end(reason, f"stopped at {where}: {exc}")
+            if not _accepted(problem, branch, state, settings):
                 break
             w = problem.weights()
             start = problem.on_current(branch.points[0])
@@ -470,6 +465,19 @@ def _accept(
     branch.points.append(point)
 
 
+def _accepted(problem: ContinuationProblem, branch: Branch, state: _State, settings: Settings) -> bool:
+    """:func:`_accept` the point, or end the branch before it where its own output fails
+    (POINT_FAILED) or it cannot meet its problem's tolerance (TOLERANCE); whether it was accepted."""
+    where = _where(problem, state.u)  # (before the problem may move it onto another mesh)
+    try:
+        _accept(problem, branch, state, settings)
+    except (ConvergenceError, np.linalg.LinAlgError) as exc:
+        reason = StopReason.TOLERANCE if isinstance(exc, ToleranceError) else StopReason.POINT_FAILED
+        branch.end(reason, f"stopped at {where}: {exc}")
+        return False
+    return True
+
+
 def _rebase(problem: ContinuationProblem, state: _State, point) -> None:
     """The tests at ``state`` on the problem's new discretisation (it resized its unknowns there),
     which the next point is compared with: the sign of ``det [G_u; (W t)^T]`` is not comparable
@@ -576,7 +584,8 @@ def _crossed_bound(
         except ConvergenceError:
             u = before.u + theta * (after.u - before.u)
         end = _State(u=u, t=after.t, s=before.s + theta * (after.s - before.s))
-        _accept(problem, branch, end, settings)
+        if not _accepted(problem, branch, end, settings):
+            return True
         _detect(problem, branch, before, end, settings, marks, first_step=False)
         branch.special.append(
             _special(
