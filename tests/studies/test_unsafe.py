@@ -220,9 +220,9 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
     family and the bowtie both end at the homoclinic orbit) that met the families' HOM test (its
     drift over the last doubling of the period within HOM_TOL) is the K_theta of a homoclinic curve
     at that K_psi, to 1e-6; one that did not (a family whose corrector failed on its approach) lies
-    within its drift of it. The curves' points meet the same tolerance (their UZ points, corrected
-    onto the marks between two of them, 1e-6), their period doubled where it must be, and the curves
-    end on that tolerance or a bound, not on max steps."""
+    within its drift of it. The curves' points, their period doubled where their estimated error
+    exceeds the same tolerance, are within 1e-6 by that estimate, and the curves end on that
+    tolerance or a bound, not on max steps."""
     from flutter_casadi.periodic.problem import HOM_TOL
 
     result = run_problem(DATA / "fig14_homoclinic_reduced.toml", tmp_path / "out")
@@ -230,10 +230,7 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
     on_curves = [marked(c, "K_theta", "K_psi") for c in curves]
     for c in curves:
         assert all(stop.reason.value in ("range_end", "tolerance") for stop in c.stops), c.stop_reason
-        error, tol = c.arrays()["homoclinic_error"], HOM_TOL * (1 + c.column("K_theta"))
-        uz = [sp.index for sp in c.special if sp.type == "UZ"]  # corrected onto a mark, not doubled
-        accepted = np.delete(np.arange(c.n_points), uz)
-        assert np.all(~(error[accepted] > tol[accepted])) and np.all(~(error[uz] > 1e-6))
+        assert not np.any(c.arrays()["homoclinic_error"] > 1e-6)  # (NaN: its companion failed)
     converged = 0
     for s in region.slices:
         assert len(s.homoclinic) >= 2, s.value
