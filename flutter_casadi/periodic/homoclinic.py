@@ -66,6 +66,7 @@ class FixedPeriodProblem(PeriodicProblem):
     kind = "periodic"
     test_names = ()  # cycle bifurcations are located on the one-parameter families
     uses_determinant = False
+    adapt_on_miss = True  # its points' parameters are the homoclinic curve: each on a mesh meeting mesh_tol
 
     def __init__(
         self,

@@ -110,6 +110,9 @@ class PeriodicProblem(ContinuationProblem):
     kind = "periodic"
     test_names = ("LPC", "PD", "NS", "BPC")
     uses_determinant = True
+    # families let their meshes lag the orbits between adaptations (adapting at every miss moved the
+    # figure 14 folds the fold curves start from, which then ended on corrector failures and max steps)
+    adapt_on_miss = False
     # lu_options: the project's defaults (partial pivoting). Threshold pivoting (0.1) is faster still
     # on the figure 9 family, but near a homoclinic orbit its less accurate solves end the figure 12
     # bowtie family early (HOM at 0.3684, not 0.366)
@@ -501,17 +504,18 @@ class PeriodicProblem(ContinuationProblem):
         return False
 
     def accept(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Update the phase reference; equidistribute the mesh every ``adapt_every`` steps, and at once
-        where the orbit misses ``mesh_tol`` on it (on the intervals it needs for the tolerance)."""
+        """Update the phase reference; equidistribute the mesh every ``adapt_every`` steps, at once on
+        the intervals the orbit needs for ``mesh_tol`` where that number changes, and (with
+        ``adapt_on_miss``) wherever the orbit misses the tolerance on its mesh."""
         self.steps += 1
         self._ranges.append(self.ranges(u))
         self._lambdas.append(float(u[self.parameter_index]))
         self._periods.append(float(u[self.layout.period]))
         self.period_scale = self._periods[-1]
         need = self.intervals_needed(u)
+        missed = self.adapt_on_miss and self.mesh_tol is not None
         due = self.adapt_every and (
-            self.steps % self.adapt_every == 0
-            or (self.mesh_tol is not None and np.max(self.interval_errors(u)) > self.mesh_tol)
+            self.steps % self.adapt_every == 0 or (missed and np.max(self.interval_errors(u)) > self.mesh_tol)
         )
         if need != self.mesh.ntst or due:
             u, tangent = self.remesh(u, tangent, need)
