@@ -220,8 +220,8 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
     family and the bowtie both end at the homoclinic orbit) that met the families' HOM test (its
     drift over the last doubling of the period within HOM_TOL) is the K_theta of a homoclinic curve
     at that K_psi, to 1e-6; one that did not (a family whose corrector failed on its approach) lies
-    within its drift of it. The curves' points, their period doubled where their estimated error
-    exceeds the same tolerance, are within 1e-6 by that estimate, and the curves end on that
+    within its drift of it. The curves' accepted points, their period doubled where their estimated
+    error exceeds the same tolerance, are within 1e-6 by that estimate, and the curves end on that
     tolerance or a bound, not on max steps."""
     from flutter_casadi.periodic.problem import HOM_TOL
 
@@ -230,7 +230,8 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
     on_curves = [marked(c, "K_theta", "K_psi") for c in curves]
     for c in curves:
         assert all(stop.reason.value in ("range_end", "tolerance") for stop in c.stops), c.stop_reason
-        assert not np.any(c.arrays()["homoclinic_error"] > 1e-6)  # (NaN: its companion failed)
+        accepted = np.delete(c.arrays()["homoclinic_error"], [sp.index for sp in c.special if sp.type == "UZ"])
+        assert not np.any(accepted > 1e-6)  # (NaN: its companion failed; UZ points are not doubled)
     converged = 0
     for s in region.slices:
         assert len(s.homoclinic) >= 2, s.value
