@@ -230,7 +230,8 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
     on_curves = [marked(c, "K_theta", "K_psi") for c in curves]
     for c in curves:
         assert all(stop.reason.value in ("range_end", "tolerance") for stop in c.stops), c.stop_reason
-        accepted = np.delete(c.arrays()["homoclinic_error"], [sp.index for sp in c.special if sp.type == "UZ"])
+        uz = [sp.index for sp in c.special if sp.type == "UZ"]
+        accepted = np.delete(c.arrays()["homoclinic_error"], uz)
         assert not np.any(accepted > 1e-6)  # (NaN: its companion failed; UZ points are not doubled)
     converged = 0
     for s in region.slices:
