@@ -217,7 +217,7 @@ def test_basic_freeplay_outer_boundary_is_F1(tmp_path):
 @pytest.mark.slow
 def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path):
     """At five K_psi over the unsafe region, every HOM value of the one-parameter diagram (the Hopf
-    family and the bowtie both end at the homoclinic orbit) that met the families' HOM test (its
+    family and the bowtie end at the homoclinic orbit) that met the families' HOM test (its
     drift over the last doubling of the period within HOM_TOL) is the K_theta of a homoclinic curve
     at that K_psi, to 1e-6; one that did not (a family whose corrector failed on its approach) lies
     within its drift of it. The curves' accepted points, their period doubled where their estimated
@@ -235,7 +235,7 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
         assert not np.any(accepted > 1e-6)  # (NaN: its companion failed; UZ points are not doubled)
     converged = 0
     for s in region.slices:
-        assert len(s.homoclinic) >= 2, s.value
+        assert s.homoclinic, s.value  # (both families' at most K_psi; at 0.17 the bowtie's only)
         for value, drift in zip(s.homoclinic, s.homoclinic_error, strict=True):
             nearest = min(abs(value - marks[s.value]) for marks in on_curves if s.value in marks)
             if drift <= HOM_TOL * (1 + value):
