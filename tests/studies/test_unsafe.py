@@ -235,7 +235,7 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
         assert not np.any(accepted > 1e-6)  # (NaN: its companion failed; UZ points are not doubled)
     converged = 0
     for s in region.slices:
-        assert s.homoclinic, s.value  # (both families' at most K_psi; at 0.17 the bowtie's only)
+        assert s.homoclinic, s.value  # (both families' at most K_psi; at 0.17 one family's only)
         for value, drift in zip(s.homoclinic, s.homoclinic_error, strict=True):
             nearest = min(abs(value - marks[s.value]) for marks in on_curves if s.value in marks)
             if drift <= HOM_TOL * (1 + value):
