@@ -124,8 +124,8 @@ class FixedPeriodProblem(PeriodicProblem):
 
     def bordered_jacobian(self, u: np.ndarray, row: np.ndarray):
         """``[G_u; row^T]`` on the collocation system's bordered pattern (condensed by intervals)."""
-        uu, dd = self._mapped(u, self.data())
-        return self._with_second_column(self.system.numeric.bordered_jacobian(uu, dd, row), u, self.data())
+        bordered = self.system.numeric.bordered_jacobian(*self.periodic_pair(u), row)
+        return self._with_second_column(bordered, u, self.data())
 
     def _with_second_column(self, J, u: np.ndarray, data: np.ndarray):
         """``J`` (the periodic Jacobian, plain or bordered) with its ``T`` column's collocation entries
