@@ -93,6 +93,7 @@ class FixedPeriodProblem(PeriodicProblem):
         self.first_period = self.period_value  # the period doublings are bounded by
         self.unmet: str | None = None  # why the tolerance can no longer be met (the curve ends)
         self.start_companion: tuple[PeriodicProblem, Mesh, np.ndarray] | None = None
+        self.companion_parameters: dict[float, float] = {}  # the companion's q1 at each q2 it was at
         u = np.array(u_orbit, float)
         u[lay.period] = self.params[second]
         self.start = u
@@ -198,6 +199,7 @@ class FixedPeriodProblem(PeriodicProblem):
         if not self._move_companion(float(u[lay.period]), float(u[lay.parameter])):
             return UNKNOWN
         family, orbit = self.companion
+        self.companion_parameters[float(u[lay.period])] = float(orbit[family.parameter_index])
         return float(abs(u[lay.parameter] - orbit[family.parameter_index]))
 
     def _move_companion(self, q2: float, q1: float) -> bool:
@@ -348,7 +350,47 @@ def homoclinic_curve(
         problem, problem.start, indices, plane, settings, corrector="newton", progress=label
     )
     curve.kind = "HOM"
+    _grade_marks(problem, curve)
     if problem.lengthened:
         doubled = "; ".join(problem.lengthened)
         curve.notes.append(f"the period doubled for the homoclinic tolerance: {doubled}")
     return curve
+
+
+def _grade_marks(problem: FixedPeriodProblem, curve: Branch) -> None:
+    """Each UZ point of ``curve`` corrected again at its value of the second parameter on a mesh
+    graded to it (:meth:`PeriodicProblem.orbit_at`), from its neighbour of the same period nearest in
+    that parameter: a mark located in a step across a doubling of the period starts from the chord
+    between orbits of two periods, on a mesh graded to neither, and Newton may settle on an orbit the
+    mesh does not resolve. Its error is measured against the companion it was located with (a UZ
+    point whose correction fails is kept as located)."""
+    second, companion = problem.second, problem.companion
+    problem.companion = None  # (the points' own estimates are taken from the companions they had)
+    try:
+        for k, sp in enumerate(curve.special):
+            if sp.type != "UZ":
+                continue
+            i, mark = sp.index, curve.points[sp.index]
+            q2, period = mark.values[second], mark.values["period"]
+            near = [
+                curve.points[j]
+                for j in (i - 1, i + 1)
+                if 0 <= j < curve.n_points and curve.points[j].values["period"] == period
+            ]
+            start = min(near or [mark], key=lambda p: abs(p.values[second] - q2))
+            problem.mesh, problem.period_value = Mesh(start.info["mesh"], start.info["ncol"]), period
+            problem.reference = problem.layout.profile_of(start.u).copy()
+            u = problem.orbit_at(start.u, "period", q2)  # (the period's slot holds the second parameter)
+            if u is None:
+                continue
+            point = problem.point(u)
+            point.arclength = mark.arclength
+            point.info["homoclinic_error"] = abs(
+                float(u[problem.layout.parameter]) - problem.companion_parameters.get(q2, UNKNOWN)
+            )
+            curve.points[i] = point
+            graded = problem.special_point(Event("UZ", u, True), i)
+            graded.data["located"] = True
+            curve.special[k] = graded
+    finally:
+        problem.companion = companion

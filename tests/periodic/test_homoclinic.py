@@ -61,18 +61,50 @@ def test_fixed_period_continuation_follows_the_homoclinic_curve():
     assert uz.data["period"] >= hom.values["period"]  # kept, or doubled where the error needed it
     assert np.all(curve.arrays()["homoclinic_error"] <= HOM_TOL * (1 + curve.column("r")))
 
-    other = Model(name="lorenz", states=model.states, params={**model.params, "b": 2.4}, rhs=model.rhs)
-    s, b = 10.0, 2.4
+    assert uz.params["r"] == pytest.approx(_lorenz_hom_at(2.4), abs=1e-6)
+
+
+def _lorenz_hom_at(b: float, mesh_tol: float | None = None) -> float:
+    """``r`` of the HOM point ending the Lorenz family of the Hopf point of ``C+`` at ``b``."""
+    model = lorenz()
+    other = Model(name="lorenz", states=model.states, params={**model.params, "b": b}, rhs=model.rhs)
+    s = 10.0
     r = s * (s + b + 3) / (s - b - 1)
     c = np.sqrt(b * (r - 1))
-    x0 = np.array([c, c, r - 1])
     J = np.array([[-s, s, 0], [1, -1, -c], [c, c, -b]])
     lam, vec = np.linalg.eig(J)
     k = int(np.argmax(lam.imag))
-    start = PeriodicProblem.from_hopf(other, {"r": r}, "r", x0, vec[:, k], lam[k].imag, 1e-2, 60)
-    family = continue_orbits(start, 5.0, 40.0, settings=settings)
+    start = PeriodicProblem.from_hopf(
+        other, {"r": r}, "r", np.array([c, c, r - 1]), vec[:, k], lam[k].imag, 1e-2, 60
+    )
+    start.mesh_tol = mesh_tol
+    family = continue_orbits(start, 2.0, 40.0, settings=Settings(ds=0.05, ds_max=1.0, max_steps=400))
     assert family.special[-2].type == "HOM"
-    assert uz.params["r"] == pytest.approx(family.special[-2].params["r"], abs=1e-6)
+    return family.special[-2].params["r"]
+
+
+def test_user_points_of_a_homoclinic_curve_are_graded_after_a_doubling():
+    """Down to b = 0.2 the Lorenz homoclinic curve doubles its period twice (near b = 0.7 and 0.32);
+    a UZ point located in a step across a doubling starts from the chord between orbits of two
+    periods (it once converged to r = 9.68 at b = 0.4). Each is corrected again on a mesh graded to
+    it: at b = 0.4 and 0.7 on the HOM of the one-parameter family at that b to 1e-7, on a mesh
+    meeting mesh_tol, within the HOM tolerance by its own estimate."""
+    from flutter_casadi.core.curves import CurvePlane
+    from flutter_casadi.periodic.homoclinic import FixedPeriodProblem, homoclinic_curve
+
+    problem = hopf_start(lorenz())
+    problem.mesh_tol = 1e-6
+    branch = continue_orbits(problem, 5.0, 30.0, settings=Settings(ds=0.05, ds_max=1.0, max_steps=400))
+    fixed = FixedPeriodProblem.from_orbit_point(problem, branch.points[branch.special[-2].index], "b")
+    plane = CurvePlane(["r", "b"], [(1.0, 60.0), (0.2, 3.0)], marks=[0.4, 0.7])
+    curve = homoclinic_curve(fixed, plane)
+    assert len(fixed.lengthened) >= 3  # (the start's doubling and two on the way down)
+    uz = {round(sp.params["b"], 12): curve.points[sp.index] for sp in curve.special if sp.type == "UZ"}
+    assert sorted(uz) == [0.4, 0.7]
+    for b, point in uz.items():
+        assert point.values["r"] == pytest.approx(_lorenz_hom_at(b, 1e-6), abs=1e-7), b
+        assert point.info["mesh_error"] <= 1e-6
+        assert point.info["homoclinic_error"] <= HOM_TOL * (1 + point.values["r"])
 
 
 @pytest.mark.parametrize(("period", "mesh_tol"), [(2.0, None), (4.0, 1e-6)])

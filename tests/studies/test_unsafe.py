@@ -222,7 +222,9 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
     at that K_psi, to 1e-6; one that did not (a family whose corrector failed on its approach) lies
     within its drift of it. The curves' accepted points, their period doubled where their estimated
     error exceeds the same tolerance, are within 1e-6 by that estimate, and the curves end on that
-    tolerance or a bound, not on max steps."""
+    tolerance or a bound, not on max steps; so are their UZ points (each graded at its value), and
+    where both curves (the same homoclinic orbit, from either family's HOM) pass a K_psi their UZ
+    points agree to 1e-6."""
     from flutter_casadi.periodic.problem import HOM_TOL
 
     result = run_problem(DATA / "fig14_homoclinic_reduced.toml", tmp_path / "out")
@@ -230,9 +232,11 @@ def test_basic_freeplay_homoclinic_values_lie_on_the_homoclinic_curves(tmp_path)
     on_curves = [marked(c, "K_theta", "K_psi") for c in curves]
     for c in curves:
         assert all(stop.reason.value in ("range_end", "tolerance") for stop in c.stops), c.stop_reason
-        uz = [sp.index for sp in c.special if sp.type == "UZ"]
-        accepted = np.delete(c.arrays()["homoclinic_error"], uz)
-        assert not np.any(accepted > 1e-6)  # (NaN: its companion failed; UZ points are not doubled)
+        assert not np.any(c.arrays()["homoclinic_error"] > 1e-6)  # (NaN: its companion failed)
+    shared = set(on_curves[0]) & set(on_curves[1])
+    assert shared  # (the bowtie's curve ends on the tolerance near K_psi 0.196)
+    for k in shared:
+        assert on_curves[0][k] == pytest.approx(on_curves[1][k], abs=1e-6), k
     converged = 0
     for s in region.slices:
         assert s.homoclinic, s.value  # (both families' at most K_psi; at 0.17 one family's only)
