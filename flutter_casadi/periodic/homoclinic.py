@@ -17,7 +17,8 @@ with the orbit of period ``T'`` (the companion) corrected beside each point of t
 ``e`` exceeds the tolerance (:data:`~flutter_casadi.periodic.problem.HOM_TOL`, relative, the
 families' own), the period is doubled again: the orbit is followed along its family at the same
 second parameter to twice its period, and the curve goes on from there, its meshes adapted to
-``mesh_tol``. The curve's accuracy is so a tolerance, not the start's period.
+``mesh_tol``. The curve's accuracy is so a tolerance, not the start's period. Its user points
+(UZ) are corrected again at their values on meshes graded to them, once the curve is traced.
 :class:`FixedPeriodProblem` is the collocation problem of
 :class:`~flutter_casadi.periodic.problem.PeriodicProblem` with the period a datum and the second
 parameter in the period's slot of the unknowns, so that meshes, remeshing, Floquet multipliers and
