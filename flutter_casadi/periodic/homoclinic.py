@@ -7,18 +7,22 @@ approximation of the homoclinic curve in the plane of the two parameters (AUTO's
 continuation, as in its demos ahead of HomCont). The error in the first parameter is of order
 ``exp(-rho T)``, ``rho`` set by the saddle's leading eigenvalues, and it varies along the curve (it
 grows where the approach to the saddle slows). It is estimated at every point as the families' HOM
-test measures it: by the drift of the parameter while the period doubles,
+test measures it, by the drift of the parameters while the period doubles: the distance
 
-    e = |q1(T) - q1(T')|,  T' <= T / 2,  at the same second parameter,
+    e = |s|,  (q1, q2)(T') = (q1, q2)(T) + s n,  T' <= T / 2,
 
-with the orbit of period ``T'`` (the companion) corrected beside each point of the curve. For
-``q1(T) = q1_hom + C exp(-rho T)`` and ``exp(-rho T / 2) <= 1 / 2``, ``e`` bounds the error at
-``T``. The curve starts at twice the HOM point's period (the HOM orbit its first companion); where
-``e`` exceeds the tolerance (:data:`~flutter_casadi.periodic.problem.HOM_TOL`, relative, the
-families' own), the period is doubled again: the orbit is followed along its family at the same
-second parameter to twice its period, and the curve goes on from there, its meshes adapted to
-``mesh_tol``. The curve's accuracy is so a tolerance, not the start's period. Its user points
-(UZ) are corrected again at their values on meshes graded to them, once the curve is traced.
+from the point to the orbit of period ``T'`` (the companion) on the line through it along the
+curve's unit normal ``n`` in the plane, corrected beside each point of the curve. Off the curve's
+turning points this is the families' drift in ``q1`` at a fixed ``q2`` times the sine of the
+curve's angle with the ``q1`` axis; at a turning point in ``q2`` that drift has no bound, the
+distance does. For an error ``C exp(-rho T)`` and ``exp(-rho T / 2) <= 1 / 2``, ``e`` bounds the
+error at ``T``. The curve starts at twice the HOM point's period (the HOM orbit its first
+companion, along ``q1``); where ``e`` exceeds the tolerance
+(:data:`~flutter_casadi.periodic.problem.HOM_TOL`, relative to ``q1``, the families' own), the
+period is doubled again: the orbit is followed along its family on that normal line to twice its
+period, and the curve goes on from there, its meshes adapted to ``mesh_tol``. The curve's accuracy
+is so a tolerance, not the start's period. Its user points (UZ) are corrected again at their values
+on meshes graded to them, once the curve is traced.
 :class:`FixedPeriodProblem` is the collocation problem of
 :class:`~flutter_casadi.periodic.problem.PeriodicProblem` with the period a datum and the second
 parameter in the period's slot of the unknowns, so that meshes, remeshing, Floquet multipliers and
@@ -44,6 +48,7 @@ from ..model.ode import Model
 from .collocation.mesh import Mesh
 from .problem import HOM_TOL, PeriodicProblem
 
+LINE = ("line_s", "line_q1", "line_q2", "line_n1", "line_n2")  # parameters of the normal lines (below)
 LONGEST = 64.0  # the period may grow to this many times the first orbit's (six doublings)
 COMPANION_STEPS = (1, 2, 4, 8)  # the companion moved to the next point in so many steps, in turn
 UNKNOWN = float("nan")  # the error estimate where the companion orbit could not be corrected
@@ -61,7 +66,8 @@ class FixedPeriodProblem(PeriodicProblem):
     (and ``second``'s first value) are ``params``. With ``hom_tol`` (relative), an accepted orbit
     whose :meth:`distance_to_homoclinic` exceeds it is taken to a longer period
     (:meth:`meeting_tolerance`); None: the period stays fixed and is not checked. ``mesh_tol``: the
-    collocation error the meshes are adapted to.
+    collocation error the meshes are adapted to. ``normal`` is the unit normal of the curve in the
+    plane at the last accepted point, along which its error is measured and its period doubled.
     """
 
     kind = "periodic"
@@ -94,12 +100,27 @@ class FixedPeriodProblem(PeriodicProblem):
         self.first_period = self.period_value  # the period doublings are bounded by
         self.unmet: str | None = None  # why the tolerance can no longer be met (the curve ends)
         self.start_companion: tuple[PeriodicProblem, Mesh, np.ndarray] | None = None
-        self.companion_parameters: dict[float, float] = {}  # the companion's q1 at each q2 it was at
+        self.normal = self.start_normal = np.array([1.0, 0.0])  # at the start: along q1, the family's
+        self.marks: frozenset[float] = frozenset()  # values of q2 labelled UZ (their companions are kept)
+        self.companions_at: dict[tuple[float, float], tuple] = {}  # at a UZ's (q1, q2): companion, normal
         u = np.array(u_orbit, float)
         u[lay.period] = self.params[second]
         self.start = u
         for derived in ("residual", "jacobian", "evaluators"):  # the periodic problem's, if built
             self.__dict__.pop(derived, None)
+
+    @cached_property
+    def line_model(self) -> Model:
+        """The model with ``(q1, q2) = (line_q1, line_q2) + line_s (line_n1, line_n2)``: its parameter
+        ``line_s`` moves along the line through ``(line_q1, line_q2)`` in the direction ``line_n``."""
+        model, (q1, q2) = self.model, self.parameters
+        s, c1, c2, n1, n2 = LINE
+
+        def rhs(y: ca.SX, p: Mapping[str, ca.SX]):
+            return model.rhs(y, {**p, q1: p[c1] + p[s] * p[n1], q2: p[c2] + p[s] * p[n2]})
+
+        params = {**model.params, **dict.fromkeys(LINE, 0.0), LINE[3]: 1.0}
+        return Model(model.name, model.states, params, rhs, model.description, model.units)
 
     # symbolic (IPOPT, second derivatives): the collocation system's residual with T a datum, built on
     # first use for the current mesh size (dropped with it, as the periodic problem's are)
@@ -182,55 +203,64 @@ class FixedPeriodProblem(PeriodicProblem):
 
     def restart(self) -> None:
         super().restart()
-        self.period_value, self.unmet = self.start_period, None
+        self.period_value, self.unmet, self.normal = self.start_period, None, self.start_normal
         if self.start_companion is not None:
-            family, mesh, orbit = self.start_companion
-            family.mesh, family.params[self.second] = mesh, float(self.start[self.layout.period])
+            family, mesh, orbit, params = self.start_companion
+            family.mesh, family.params = mesh, dict(params)
             family.reference = family.layout.profile_of(orbit).copy()
             self.companion = (family, orbit)
 
     def distance_to_homoclinic(self, u: np.ndarray) -> float:
-        """``|q1(u) - q1'|``, ``q1'`` the parameter of the companion orbit (of at most half the period,
-        at ``u``'s second parameter, moved there from the last one, :meth:`_move_companion`): the
-        estimate of ``|q1 - q1_hom|`` (the module's docstring); NaN where the companion fails (or
-        there is none)."""
+        """``|s|``: the distance from ``u``'s parameters to the companion orbit's (of at most half the
+        period, on the line through them along :attr:`normal`, moved there from the last one,
+        :meth:`_move_companion`), the estimate of the curve's error (the module's docstring); NaN where
+        the companion fails (or there is none)."""
         if self.companion is None:
             return UNKNOWN
-        lay = self.layout
-        if not self._move_companion(float(u[lay.period]), float(u[lay.parameter])):
+        here = self._plane_point(u)
+        if not self._move_companion(here):
             return UNKNOWN
         family, orbit = self.companion
-        self.companion_parameters[float(u[lay.period])] = float(orbit[family.parameter_index])
-        return float(abs(u[lay.parameter] - orbit[family.parameter_index]))
+        if here[1] in self.marks:
+            kept = (family, family.mesh, family.reference.copy(), dict(family.params), orbit.copy())
+            self.companions_at[tuple(here)] = (kept, self.normal.copy())
+        return abs(float(orbit[family.parameter_index]))
 
-    def _move_companion(self, q2: float, q1: float) -> bool:
-        """The companion orbit corrected at second parameter ``q2`` (``q1`` the curve's there, the
-        guess) on a mesh graded to it: in one step, else in 2, 4 or 8 equal steps of ``q2``; False
-        (the companion left as it was) if none converges."""
+    def _plane_point(self, u: np.ndarray) -> np.ndarray:
+        """``(q1, q2)`` of ``u``."""
+        return np.array([u[self.layout.parameter], u[self.layout.period]], float)
+
+    def _move_companion(self, here: np.ndarray) -> bool:
+        """The companion orbit corrected on the line through ``here`` along :attr:`normal`, on a mesh
+        graded to it: in one step, else in 2, 4 or 8 steps of the line (its point and its direction
+        interpolated); False (the companion left as it was) if none converges."""
         family, orbit = self.companion
-        here = family.params[self.second]
-        if here == q2:
+        line = _line_of(family)
+        if np.array_equal(line, np.concatenate([here, self.normal])):
             return True
-        kept = (family.mesh, family.reference)
-        k1, period = family.parameter_index, float(orbit[family.layout.period])
+        kept, params = (family.mesh, family.reference), dict(family.params)
+        period = float(orbit[family.layout.period])
         for pieces in COMPANION_STEPS:
             moved = orbit
-            for k in range(1, pieces + 1):
+            for step in range(1, pieces + 1):
+                w, k = step / pieces, family.parameter_index  # (moved is on the family's mesh)
+                was = _on_line(family, float(moved[k]))
+                normal = (1 - w) * line[2:] + w * self.normal
+                _set_line(family, (1 - w) * line[:2] + w * here, normal / np.linalg.norm(normal))
                 guess = np.array(moved, float)
-                guess[family.parameter_index] = orbit[k1] + (q1 - orbit[k1]) * k / pieces
-                family.params[self.second] = here + (q2 - here) * k / pieces
+                guess[k] = (was - _line_of(family)[:2]) @ _line_of(family)[2:]
                 moved = family.orbit_at(guess, "period", period)
                 if moved is None:
                     break
             if moved is not None:
                 self.companion = (family, moved)
                 return True
-            (family.mesh, family.reference), family.params[self.second] = kept, here
+            (family.mesh, family.reference), family.params = kept, dict(params)
         return False
 
     def meeting_tolerance(self, u: np.ndarray) -> np.ndarray:
         """Orbit ``u`` if its :meth:`distance_to_homoclinic` meets ``hom_tol`` (or cannot be
-        estimated); else the orbit of the same second parameter at twice the period (then four times,
+        estimated); else the orbit on its normal line at twice the period (then four times,
         ...), the orbit before each doubling its companion, on the mesh it was reached on (the
         problem's period and mesh switched to it). Without a companion, ``u`` is doubled once first.
         Where the period would pass :data:`LONGEST` times the start's, or the family does not reach
@@ -253,22 +283,23 @@ class FixedPeriodProblem(PeriodicProblem):
             u = self._doubled(u)
         return u
 
-    def _family_through(self, u: np.ndarray) -> tuple[PeriodicProblem, np.ndarray]:
-        """The one-parameter family (in ``q1``) at ``u``'s second parameter and its orbit ``u``, in
-        the periodic layout on the current mesh."""
-        lay, (q1, q2) = self.layout, self.parameters
+    def _line_family(self, u: np.ndarray) -> tuple[PeriodicProblem, np.ndarray]:
+        """The one-parameter family (in ``line_s``) on the line through ``u``'s parameters along
+        :attr:`normal`, and its orbit ``u`` (``line_s = 0``), in the periodic layout on the current
+        mesh."""
+        lay = self.layout
         orbit = np.array(u, float)
-        orbit[lay.period] = self.period_value
-        family = PeriodicProblem(self.model, q1, {**self.params, q2: float(u[lay.period])}, self.mesh,
-                                 orbit, self.adapt_every)  # fmt: skip
+        orbit[lay.period], orbit[lay.parameter] = self.period_value, 0.0
+        family = PeriodicProblem(self.line_model, LINE[0], self.params, self.mesh, orbit, self.adapt_every)
+        _set_line(family, self._plane_point(u), self.normal)
         family.test_names, family.mesh_tol = (), self.mesh_tol
         return family, orbit
 
     def _doubled(self, u: np.ndarray) -> np.ndarray:
-        """The orbit at the second parameter of ``u`` and (just past) twice its period, followed along
+        """The orbit on the normal line through ``u`` at (just past) twice its period, followed along
         that family from ``u`` and graded; ``u`` becomes the companion, the problem's mesh and period
         are set to the new orbit. If the family stops first, ``u``, and ``unmet`` says so."""
-        family, orbit = self._family_through(u)
+        family, orbit = self._line_family(u)
         family.max_period = 2.0 * self.period_value
         branch = continue_branch(family, orbit, unit(orbit.size, family.layout.period), LENGTHENING)
         interrupt.check()
@@ -284,9 +315,9 @@ class FixedPeriodProblem(PeriodicProblem):
         longer = family.orbit_at(end, "period", float(end[family.layout.period]))  # graded: meshes lag
         if longer is None:  # (its own mesh's error is measured with it)
             longer, family.mesh, family.reference = end, mesh, reference
-        self.companion, q2 = self._family_through(u), u[self.layout.period]
+        self.companion, there = self._line_family(u), _on_line(family, float(longer[family.parameter_index]))
         self.mesh, self.period_value = family.mesh, float(longer[family.layout.period])
-        longer[self.layout.period] = q2
+        longer[self.layout.parameter], longer[self.layout.period] = there
         self.reference = self.layout.profile_of(longer).copy()
         self.lengthened.append(f"period {self.period_value:.6g} from {where}")
         return longer
@@ -297,7 +328,11 @@ class FixedPeriodProblem(PeriodicProblem):
         :class:`~flutter_casadi.errors.ToleranceError` (the branch ends before the point) where it
         cannot be met."""
         u, tangent = super().accept(u, tangent)
-        mesh = self.mesh
+        lay, mesh = self.layout, self.mesh
+        along = np.array([tangent[lay.parameter], tangent[lay.period]], float)
+        if np.linalg.norm(along) > 0:  # the normal, oriented as the last one (its lines move smoothly)
+            normal = np.array([-along[1], along[0]]) / np.linalg.norm(along)
+            self.normal = normal if normal @ self.normal >= 0 else -normal
         longer = self.meeting_tolerance(u)
         if self.unmet is not None and self.steps > 1:  # (the start is kept: the curve ends after it)
             raise ToleranceError(self.unmet)
@@ -340,11 +375,12 @@ def homoclinic_curve(
     """
     if plane.scales != ("linear", "linear"):
         raise InputError("homoclinic curves are continued on linear scales only")
+    problem.marks = frozenset(plane.marks)
     problem.start = problem.meeting_tolerance(problem.start)
     problem.start_mesh, problem.start_period = problem.mesh, problem.period_value
     if problem.companion is not None:
         family, orbit = problem.companion
-        problem.start_companion = (family, family.mesh, orbit)
+        problem.start_companion = (family, family.mesh, orbit, dict(family.params))
     indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
     curve = continue_curve(
@@ -363,10 +399,9 @@ def _grade_marks(problem: FixedPeriodProblem, curve: Branch) -> None:
     graded to it (:meth:`PeriodicProblem.orbit_at`), from its neighbour of the same period nearest in
     that parameter: a mark located in a step across a doubling of the period starts from the chord
     between orbits of two periods, on a mesh graded to neither, and Newton may settle on an orbit the
-    mesh does not resolve. Its error is measured against the companion it was located with (a UZ
-    point whose correction fails is kept as located)."""
-    second, companion = problem.second, problem.companion
-    problem.companion = None  # (the points' own estimates are taken from the companions they had)
+    mesh does not resolve. Its error is measured from the companion it was located with (a UZ point
+    whose correction fails is kept as located)."""
+    second, companion, normal = problem.second, problem.companion, problem.normal
     try:
         for k, sp in enumerate(curve.special):
             if sp.type != "UZ":
@@ -384,14 +419,34 @@ def _grade_marks(problem: FixedPeriodProblem, curve: Branch) -> None:
             u = problem.orbit_at(start.u, "period", q2)  # (the period's slot holds the second parameter)
             if u is None:
                 continue
+            problem.companion = None
+            saved = problem.companions_at.get((mark.values[problem.parameters[0]], q2))
+            if saved is not None:
+                (family, mesh, reference, params, orbit), problem.normal = saved
+                family.mesh, family.reference, family.params = mesh, reference, params
+                problem.companion = (family, orbit)
             point = problem.point(u)
             point.arclength = mark.arclength
-            point.info["homoclinic_error"] = abs(
-                float(u[problem.layout.parameter]) - problem.companion_parameters.get(q2, UNKNOWN)
-            )
             curve.points[i] = point
             graded = problem.special_point(Event("UZ", u, True), i)
             graded.data["located"] = True
             curve.special[k] = graded
     finally:
-        problem.companion = companion
+        problem.companion, problem.normal = companion, normal
+
+
+def _line_of(family: PeriodicProblem) -> np.ndarray:
+    """``[c1, c2, n1, n2]``: the point and direction of a line family's line."""
+    return np.array([family.params[name] for name in LINE[1:]], float)
+
+
+def _set_line(family: PeriodicProblem, point: np.ndarray, direction: np.ndarray) -> None:
+    """Put a line family on the line through ``point`` along the unit ``direction``."""
+    for name, value in zip(LINE[1:], (*point, *direction), strict=True):
+        family.params[name] = float(value)
+
+
+def _on_line(family: PeriodicProblem, along: float) -> np.ndarray:
+    """``(q1, q2)`` at ``line_s = along`` on a line family's line."""
+    line = _line_of(family)
+    return line[:2] + along * line[2:]

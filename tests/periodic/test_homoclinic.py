@@ -107,6 +107,42 @@ def test_user_points_of_a_homoclinic_curve_are_graded_after_a_doubling():
         assert point.info["homoclinic_error"] <= HOM_TOL * (1 + point.values["r"])
 
 
+def test_a_homoclinic_curve_passes_a_turning_point_of_its_second_parameter():
+    """The Lorenz homoclinic curve in (r, c) with ``b = c - 0.1 (r - r*)^2`` (``r*`` the HOM point at
+    b = 8/3) turns in c near r = 12.6 (c 2.48): there the drift in r at a fixed c has no bound, the
+    distance to the companion along the curve's normal stays small. The curve passes the turn to the
+    range's bounds both ways, within the HOM tolerance at every point, and crosses c = 2.55 twice, each
+    time on the HOM of the one-parameter family at the corresponding b to 1e-6."""
+    from flutter_casadi.core.branch import StopReason
+    from flutter_casadi.core.curves import CurvePlane
+    from flutter_casadi.periodic.collocation.mesh import Mesh
+    from flutter_casadi.periodic.homoclinic import FixedPeriodProblem, homoclinic_curve
+
+    problem = hopf_start(lorenz())
+    branch = continue_orbits(problem, 5.0, 30.0, settings=Settings(ds=0.05, ds_max=1.0, max_steps=400))
+    hom = branch.points[branch.special[-2].index]
+    r_star, lorenz_rhs = hom.values["r"], lorenz().rhs
+
+    def rhs(y, p):
+        return lorenz_rhs(y, {**p, "b": p["c"] - 0.1 * (p["r"] - r_star) ** 2})
+
+    bent = Model(
+        name="lorenz-bent", states=["x", "y", "z"], params={"s": 10.0, "r": r_star, "c": 8 / 3}, rhs=rhs
+    )
+    mesh = Mesh(hom.info["mesh"], hom.info["ncol"])
+    fixed = FixedPeriodProblem(bent, ("r", "c"), {"r": r_star, "c": 8 / 3}, mesh, hom.u)
+    curve = homoclinic_curve(fixed, CurvePlane(["r", "c"], [(11.0, 16.0), (2.3, 3.5)], marks=[2.55]))
+    assert [stop.reason for stop in curve.stops] == [StopReason.RANGE_END] * 2, curve.stop_reason
+    c = curve.column("c")
+    assert c.min() < 2.49 and c[0] > 2.55 and c[-1] > 2.55  # (it turned)
+    assert np.all(curve.arrays()["homoclinic_error"] <= HOM_TOL * (1 + curve.column("r")))
+    uz = [curve.points[sp.index].values for sp in curve.special if sp.type == "UZ"]
+    assert len(uz) == 2
+    for values in uz:
+        b = values["c"] - 0.1 * (values["r"] - r_star) ** 2
+        assert values["r"] == pytest.approx(_lorenz_hom_at(b), abs=1e-6), b
+
+
 @pytest.mark.parametrize(("period", "mesh_tol"), [(2.0, None), (4.0, 1e-6)])
 def test_a_short_orbit_is_lengthened_to_the_homoclinic_tolerance(period, mesh_tol):
     """An orbit of the Lorenz family far from its homoclinic explosion (r off r_hom by 0.26 at period
