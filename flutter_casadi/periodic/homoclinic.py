@@ -99,7 +99,7 @@ class FixedPeriodProblem(PeriodicProblem):
         self.companion: tuple[PeriodicProblem, np.ndarray] | None = None  # at most half the period
         self.first_period = self.period_value  # the period doublings are bounded by
         self.unmet: str | None = None  # why the tolerance can no longer be met (the curve ends)
-        self.start_companion: tuple[PeriodicProblem, Mesh, np.ndarray] | None = None
+        self.start_companion: tuple[PeriodicProblem, Mesh, np.ndarray, dict] | None = None  # and its params
         self.normal = self.start_normal = np.array([1.0, 0.0])  # at the start: along q1, the family's
         self.marks: frozenset[float] = frozenset()  # values of q2 labelled UZ (their companions are kept)
         self.companions_at: dict[tuple[float, float], tuple] = {}  # at a UZ's (q1, q2): companion, normal
