@@ -114,6 +114,8 @@ class FixedPeriodProblem(PeriodicProblem):
         """The model with ``(q1, q2) = (line_q1, line_q2) + line_s (line_n1, line_n2)``: its parameter
         ``line_s`` moves along the line through ``(line_q1, line_q2)`` in the direction ``line_n``."""
         model, (q1, q2) = self.model, self.parameters
+        if set(LINE) & set(model.params):
+            raise InputError(f"model {model.name!r}: the parameter names {', '.join(LINE)} are reserved")
         s, c1, c2, n1, n2 = LINE
 
         def rhs(y: ca.SX, p: Mapping[str, ca.SX]):
