@@ -215,13 +215,16 @@ class FixedPeriodProblem(PeriodicProblem):
     def distance_to_homoclinic(self, u: np.ndarray) -> float:
         """``|s|``: the distance from ``u``'s parameters to the companion orbit's (of at most half the
         period, on the line through them along :attr:`normal`, moved there from the last one,
-        :meth:`_move_companion`), the estimate of the curve's error (the module's docstring); NaN where
-        the companion fails (or there is none)."""
+        :meth:`_move_companion`, else made anew, :meth:`_halved`), the estimate of the curve's error
+        (the module's docstring); NaN where both fail (or there is no companion)."""
         if self.companion is None:
             return UNKNOWN
         here = self._plane_point(u)
         if not self._move_companion(here):
-            return UNKNOWN
+            halved = self._halved(u)
+            if halved is None:
+                return UNKNOWN
+            self.companion = halved
         family, orbit = self.companion
         if here[1] in self.marks:
             kept = (family, family.mesh, family.reference.copy(), dict(family.params), orbit.copy())
@@ -259,6 +262,19 @@ class FixedPeriodProblem(PeriodicProblem):
                 return True
             (family.mesh, family.reference), family.params = kept, dict(params)
         return False
+
+    def _halved(self, u: np.ndarray) -> tuple[PeriodicProblem, np.ndarray] | None:
+        """A new companion where the last one cannot be moved: the orbit of half the period on the
+        normal line through ``u``, followed down its family from ``u`` to that period; None if the
+        family does not reach it."""
+        family, orbit = self._line_family(u)
+        family.min_period = 0.5 * self.period_value
+        continue_branch(family, orbit, -unit(orbit.size, family.layout.period), LENGTHENING)
+        interrupt.check()
+        if family.shortened is None:
+            return None
+        shorter = family.orbit_at(family.shortened, "period", family.min_period)  # graded
+        return None if shorter is None else (family, shorter)
 
     def meeting_tolerance(self, u: np.ndarray) -> np.ndarray:
         """Orbit ``u`` if its :meth:`distance_to_homoclinic` meets ``hom_tol`` (or cannot be

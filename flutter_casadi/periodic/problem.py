@@ -145,6 +145,8 @@ class PeriodicProblem(ContinuationProblem):
         self.start_mesh = mesh  # the mesh of start
         self.start_direction: np.ndarray | None = None
         self.max_period: float | None = None  # an orbit of longer period ends the branch (HOM)
+        self.min_period: float | None = None  # an orbit of shorter period ends it (kept in shortened)
+        self.shortened: np.ndarray | None = None
         self.homoclinic_after: float | None = None  # beyond this period, a converged parameter is HOM
         self.homoclinic_error: float | None = None  # the HOM parameter's drift over the last doubling
         self.period_scale = float(u[self.layout.period])  # the last accepted orbit's period (weights)
@@ -379,7 +381,8 @@ class PeriodicProblem(ContinuationProblem):
         """Why the corrected orbit ``u`` ends the branch, if it does (the engine's stop hook).
 
         A period above ``max_period`` (the orbit is kept in ``blown_up``: the family's end at a
-        homoclinic orbit, labelled HOM by :func:`~flutter_casadi.periodic.families.continue_orbits`),
+        homoclinic orbit, labelled HOM by :func:`~flutter_casadi.periodic.families.continue_orbits`)
+        or below ``min_period`` (kept in ``shortened``),
         a vertical family past its branch point of cycles (:meth:`is_vertical`), a state leaving its
         bound in ``state_bounds``, or, with ``end_on_collapse``, an orbit that shrank back onto an
         equilibrium (:meth:`has_collapsed`).
@@ -396,6 +399,9 @@ class PeriodicProblem(ContinuationProblem):
         if self.max_period is not None and self.max_period < T:
             self.blown_up, self.homoclinic_error = np.array(u, float), self.parameter_drift(u)
             return Stop(StopReason.HOMOCLINIC, f"period {T:.6g} above max_period = {self.max_period:.6g}")
+        if self.min_period is not None and self.min_period > T:
+            self.shortened = np.array(u, float)
+            return Stop(StopReason.RANGE_END, f"period {T:.6g} below min_period = {self.min_period:.6g}")
         if self.vertical_bpc is not None:
             return Stop(
                 StopReason.SPECIAL_POINT,

@@ -165,6 +165,26 @@ def test_a_short_orbit_is_lengthened_to_the_homoclinic_tolerance(period, mesh_to
     assert u[fixed.layout.parameter] == pytest.approx(R_HOM, abs=5e-8)
 
 
+def test_a_companion_that_cannot_be_moved_is_made_anew():
+    """Where the companion orbit cannot be moved to the next point (here: never), the orbit of half
+    the period on the point's normal line is followed down its family from the point instead: the
+    estimate stays finite, within the HOM tolerance at a curve start that met it, and the new
+    companion solves its collocation system at exactly half the period."""
+    from flutter_casadi.periodic.homoclinic import FixedPeriodProblem
+
+    problem = hopf_start(lorenz())
+    problem.mesh_tol = 1e-6
+    branch = continue_orbits(problem, 5.0, 30.0, settings=Settings(ds=0.05, ds_max=1.0, max_steps=400))
+    fixed = FixedPeriodProblem.from_orbit_point(problem, branch.points[branch.special[-2].index], "b")
+    u = fixed.meeting_tolerance(fixed.start)
+    fixed._move_companion = lambda here: False
+    error = fixed.distance_to_homoclinic(u)
+    assert np.isfinite(error) and error <= HOM_TOL * (1 + R_HOM)
+    family, orbit = fixed.companion
+    assert orbit[family.layout.period] == pytest.approx(0.5 * fixed.period_value, rel=1e-12)
+    assert np.max(np.abs(family.G(orbit))) < 1e-8
+
+
 def test_a_tolerance_no_period_can_meet_ends_the_curve_with_that_reason():
     """With a tolerance below what any period within 64 times the first meets, the curve of the Lorenz
     HOM orbit stops at its start, both ways, on the reason ``tolerance``, not after points it cannot
