@@ -174,6 +174,23 @@ class FixedPeriodProblem(PeriodicProblem):
         dd = ca.vertcat(data[:k], u[lay.period], data[k + 1 : lay.data_size])
         return uu, dd
 
+    def weights(self) -> np.ndarray:
+        """The periodic problem's, with the second parameter (in the period's slot, which the
+        periodic problem weights by ``1 / T^2``) weighted by 1, as the first (read-only)."""
+        base = super().weights()
+        cached, w = self.__dict__.get("_plane_weights", (None, None))
+        if cached is not base:
+            w = base.copy()
+            w[self.layout.period] = 1.0
+            w.flags.writeable = False
+            self._plane_weights = (base, w)
+        return w
+
+    def inadmissible(self, u: np.ndarray) -> str | None:
+        """None: the period is a positive datum (the periodic problem's check would read the second
+        parameter, in its slot, as the period)."""
+        return None
+
     @property
     def parameter_indices(self) -> tuple[int, ...]:
         return (self.layout.parameter, self.layout.period)

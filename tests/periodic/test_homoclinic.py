@@ -165,6 +165,36 @@ def test_a_short_orbit_is_lengthened_to_the_homoclinic_tolerance(period, mesh_to
     assert u[fixed.layout.parameter] == pytest.approx(R_HOM, abs=5e-8)
 
 
+def test_bogdanov_takens_homoclinic_curve_is_the_published_parabola():
+    """The Bogdanov-Takens normal form ``x' = y, y' = b1 + b2 x + x^2 - x y``: its Hopf family at b2 =
+    -0.5 ends at HOM, and the homoclinic curve followed from there with default options (b2 < 0, a
+    second parameter of either sign) is ``b1 = -(6/25) b2^2 + O(b2^3)`` (Kuznetsov, *Elements of
+    Applied Bifurcation Theory*, section 8.4): ``b1 / b2^2`` at b2 = -0.05 and -0.025, extrapolated
+    to b2 = 0 (Richardson, the error linear in b2), is -6/25 to 1e-4."""
+    from flutter_casadi.core.curves import CurvePlane
+    from flutter_casadi.periodic.homoclinic import FixedPeriodProblem, homoclinic_curve
+
+    def rhs(y, p):
+        return [y[1], p["b1"] + p["b2"] * y[0] + y[0] ** 2 - y[0] * y[1]]
+
+    model = Model(name="bogdanov-takens", states=["x", "y"], params={"b1": 0.0, "b2": -0.5}, rhs=rhs)
+    lam, vec = np.linalg.eig(np.array([[0.0, 1.0], [-0.5, 0.0]]))  # at the Hopf point b1 = 0, x = 0
+    k = int(np.argmax(lam.imag))
+    start = PeriodicProblem.from_hopf(model, {"b1": 0.0}, "b1", np.zeros(2), vec[:, k], lam[k].imag, 1e-3, 40)
+    family = continue_orbits(start, -1.0, 1.0)
+    assert family.special[-2].type == "HOM"
+    fixed = FixedPeriodProblem.from_orbit_point(start, family.points[family.special[-2].index], "b2")
+    curve = homoclinic_curve(
+        fixed, CurvePlane(["b1", "b2"], [(-1.0, 1.0), (-0.5, -0.02)], marks=[-0.05, -0.025])
+    )
+    ratio = {
+        round(sp.params["b2"], 12): sp.params["b1"] / sp.params["b2"] ** 2
+        for sp in curve.special
+        if sp.type == "UZ"
+    }
+    assert 2 * ratio[-0.025] - ratio[-0.05] == pytest.approx(-6 / 25, abs=1e-4)
+
+
 def test_a_companion_that_cannot_be_moved_is_made_anew():
     """Where the companion orbit cannot be moved to the next point (here: never), the orbit of half
     the period on the point's normal line is followed down its family from the point instead: the
