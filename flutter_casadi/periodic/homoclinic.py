@@ -99,10 +99,10 @@ class FixedPeriodProblem(PeriodicProblem):
         self.companion: tuple[PeriodicProblem, np.ndarray] | None = None  # at most half the period
         self.first_period = self.period_value  # the period doublings are bounded by
         self.unmet: str | None = None  # why the tolerance can no longer be met (the curve ends)
-        self.start_companion: tuple[PeriodicProblem, Mesh, np.ndarray, dict] | None = None  # and its params
+        self.start_companion: tuple | None = None  # the companion at the start, as :func:`_kept`
         self.normal = self.start_normal = np.array([1.0, 0.0])  # at the start: along q1, the family's
         self.marks: frozenset[float] = frozenset()  # values of q2 labelled UZ (their companions are kept)
-        self.companions_at: dict[tuple[float, float], tuple] = {}  # at a UZ's (q1, q2): companion, normal
+        self.companions_at: dict[tuple[float, float], tuple] = {}  # at a UZ's (q1, q2): _kept, normal
         u = np.array(u_orbit, float)
         u[lay.period] = self.params[second]
         self.start = u
@@ -224,10 +224,7 @@ class FixedPeriodProblem(PeriodicProblem):
         super().restart()
         self.period_value, self.unmet, self.normal = self.start_period, None, self.start_normal
         if self.start_companion is not None:
-            family, mesh, orbit, params = self.start_companion
-            family.mesh, family.params = mesh, dict(params)
-            family.reference = family.layout.profile_of(orbit).copy()
-            self.companion = (family, orbit)
+            self.companion = _restored(self.start_companion)
 
     def distance_to_homoclinic(self, u: np.ndarray) -> float:
         """``|s|``: the distance from ``u``'s parameters to the companion orbit's (of at most half the
@@ -244,8 +241,7 @@ class FixedPeriodProblem(PeriodicProblem):
             self.companion = halved
         family, orbit = self.companion
         if here[1] in self.marks:
-            kept = (family, family.mesh, family.reference.copy(), dict(family.params), orbit.copy())
-            self.companions_at[tuple(here)] = (kept, self.normal.copy())
+            self.companions_at[tuple(here)] = (_kept(self.companion), self.normal.copy())
         return abs(float(orbit[family.parameter_index]))
 
     def _plane_point(self, u: np.ndarray) -> np.ndarray:
@@ -284,13 +280,10 @@ class FixedPeriodProblem(PeriodicProblem):
         """A new companion where the last one cannot be moved: the orbit of half the period on the
         normal line through ``u``, followed down its family from ``u`` to that period; None if the
         family does not reach it."""
-        family, orbit = self._line_family(u)
-        family.min_period = 0.5 * self.period_value
-        continue_branch(family, orbit, -unit(orbit.size, family.layout.period), LENGTHENING)
-        interrupt.check()
-        if family.shortened is None:
+        family, end, _ = self._followed_past(u, 0.5 * self.period_value)
+        if end is None:
             return None
-        shorter = family.orbit_at(family.shortened, "period", family.min_period)  # graded
+        shorter = family.orbit_at(end, "period", family.min_period)  # graded
         return None if shorter is None else (family, shorter)
 
     def meeting_tolerance(self, u: np.ndarray) -> np.ndarray:
@@ -330,16 +323,25 @@ class FixedPeriodProblem(PeriodicProblem):
         family.test_names, family.mesh_tol = (), self.mesh_tol
         return family, orbit
 
+    def _followed_past(
+        self, u: np.ndarray, period: float
+    ) -> tuple[PeriodicProblem, np.ndarray | None, Branch]:
+        """The family on the normal line through ``u`` followed from ``u`` in its period, up or down to
+        just past ``period``: ``(family, the first orbit past it or None, the branch)``."""
+        family, orbit = self._line_family(u)
+        longer = period > self.period_value
+        family.max_period, family.min_period = (period, None) if longer else (None, period)
+        direction = unit(orbit.size, family.layout.period) * (1.0 if longer else -1.0)
+        branch = continue_branch(family, orbit, direction, LENGTHENING)
+        interrupt.check()
+        return family, family.blown_up if longer else family.shortened, branch
+
     def _doubled(self, u: np.ndarray) -> np.ndarray:
         """The orbit on the normal line through ``u`` at (just past) twice its period, followed along
         that family from ``u`` and graded; ``u`` becomes the companion, the problem's mesh and period
         are set to the new orbit. If the family stops first, ``u``, and ``unmet`` says so."""
-        family, orbit = self._line_family(u)
-        family.max_period = 2.0 * self.period_value
-        branch = continue_branch(family, orbit, unit(orbit.size, family.layout.period), LENGTHENING)
-        interrupt.check()
+        family, end, branch = self._followed_past(u, 2.0 * self.period_value)
         where = f"{self.second} = {u[self.layout.period]:.10g}"
-        end = family.blown_up
         if end is None:
             self.unmet = (
                 f"the period {self.period_value:.6g} at {where} not doubled for the homoclinic tolerance "
@@ -414,8 +416,7 @@ def homoclinic_curve(
     problem.start = problem.meeting_tolerance(problem.start)
     problem.start_mesh, problem.start_period = problem.mesh, problem.period_value
     if problem.companion is not None:
-        family, orbit = problem.companion
-        problem.start_companion = (family, family.mesh, orbit, dict(family.params))
+        problem.start_companion = _kept(problem.companion)
     indices = (problem.layout.parameter, problem.layout.period)
     label = "homoclinic curve" if progress else None
     curve = continue_curve(
@@ -457,9 +458,8 @@ def _grade_marks(problem: FixedPeriodProblem, curve: Branch) -> None:
             problem.companion = None
             saved = problem.companions_at.get((mark.values[problem.parameters[0]], q2))
             if saved is not None:
-                (family, mesh, reference, params, orbit), problem.normal = saved
-                family.mesh, family.reference, family.params = mesh, reference, params
-                problem.companion = (family, orbit)
+                kept, problem.normal = saved
+                problem.companion = _restored(kept)
             point = problem.point(u)
             point.arclength = mark.arclength
             curve.points[i] = point
@@ -468,6 +468,20 @@ def _grade_marks(problem: FixedPeriodProblem, curve: Branch) -> None:
             curve.special[k] = graded
     finally:
         problem.companion, problem.normal = companion, normal
+
+
+def _kept(companion: tuple[PeriodicProblem, np.ndarray]) -> tuple:
+    """A companion ``(family, orbit)`` with the family's mesh, phase reference and line, to be
+    :func:`_restored` after the family has moved on."""
+    family, orbit = companion
+    return family, family.mesh, family.reference.copy(), dict(family.params), orbit.copy()
+
+
+def _restored(kept: tuple) -> tuple[PeriodicProblem, np.ndarray]:
+    """The companion of :func:`_kept`, its family put back where it was."""
+    family, mesh, reference, params, orbit = kept
+    family.mesh, family.reference, family.params = mesh, reference.copy(), dict(params)
+    return family, orbit
 
 
 def _line_of(family: PeriodicProblem) -> np.ndarray:
