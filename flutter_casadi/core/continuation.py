@@ -262,18 +262,23 @@ def continue_branch(
 def trace_both_ways(half: Callable[[float], Branch]) -> Branch:
     """One branch from two halves traced from the same start: ``half(-1.0)`` backward, then
     ``half(+1.0)`` forward, joined (:func:`~flutter_casadi.core.branch.join_opposite`). After an
-    interrupted first half the second is not traced."""
+    interrupted first half, or one that closed the loop, the second is not traced."""
     backward = half(-1.0)
     if interrupt.stopping([backward]):
-        return join_opposite(backward, _unstarted(backward))
+        return join_opposite(
+            backward, _unstarted(backward, Stop(StopReason.INTERRUPTED, "interrupted before this half began"))
+        )
+    if backward.stops[-1].reason is StopReason.CLOSED_LOOP:  # the forward half would run the loop again
+        why = "closed loop: the other half returned to the start, and this one is that loop run back"
+        return join_opposite(backward, _unstarted(backward, Stop(StopReason.CLOSED_LOOP, why)))
     return join_opposite(backward, half(1.0))
 
 
-def _unstarted(branch: Branch) -> Branch:
-    """The forward half that an interrupt kept from starting: the shared start point alone."""
+def _unstarted(branch: Branch, stop: Stop) -> Branch:
+    """The forward half not traced (``stop`` says why): the shared start point alone."""
     half = Branch(branch.kind, branch.parameters, branch.params, branch.state_names)
     half.points, half.special = branch.points[:1], [s for s in branch.special if s.index == 0]
-    half.stops = [Stop(StopReason.INTERRUPTED, "interrupted before this half began")]
+    half.stops = [stop]
     return half
 
 
@@ -445,10 +450,17 @@ def _accept(
     problem: ContinuationProblem, branch: Branch, state: _State, settings: Settings, accepted=False
 ) -> None:
     """Hand the point to the problem (remeshing; not if ``accepted`` already: the start), compute its
-    output and its test functions."""
+    output and its test functions. A point the problem moved (onto another mesh) gets its tangent
+    anew there, oriented along the one the problem carried over: an interpolated tangent is no
+    tangent of the new discretisation, and next to a cusp it can differ from the true one by more
+    than any turn allowed, which no step, however small, would pass."""
     size = problem.n_unknowns
     if not accepted:
-        state.u, state.t = problem.accept(state.u, state.t)
+        u, t = problem.accept(state.u, state.t)
+        if u.shape != state.u.shape or not np.array_equal(u, state.u):
+            with suppress(ConvergenceError):  # (the carried-over tangent where that fails)
+                t = _tangent(problem, u, t, problem.weights())[0]
+        state.u, state.t = u, t
     point = problem.point(state.u)
     point.arclength = state.s
     if problem.uses_determinant:
