@@ -310,6 +310,14 @@ def _angle(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> float:
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
+def tangent_at(problem: ContinuationProblem, u: np.ndarray, along: np.ndarray) -> np.ndarray:
+    """The unit tangent of ``problem``'s curve at its solution ``u``, oriented along ``along``:
+    ``[G_u; (W along)^T] t = [0; 1]``, ``t^T W t = 1`` (a problem that moves its point onto a new
+    discretisation in ``accept`` takes its tangent there with it; :class:`ConvergenceError` where the
+    bordered Jacobian is singular)."""
+    return _tangent(problem, u, along, problem.weights())[0]
+
+
 def _tangent(
     problem: ContinuationProblem, u: np.ndarray, t_prev: np.ndarray, w: np.ndarray
 ) -> tuple[np.ndarray, float]:
@@ -450,17 +458,10 @@ def _accept(
     problem: ContinuationProblem, branch: Branch, state: _State, settings: Settings, accepted=False
 ) -> None:
     """Hand the point to the problem (remeshing; not if ``accepted`` already: the start), compute its
-    output and its test functions. A point the problem moved (onto another mesh) gets its tangent
-    anew there, oriented along the one the problem carried over: an interpolated tangent is no
-    tangent of the new discretisation, and next to a cusp it can differ from the true one by more
-    than any turn allowed, which no step, however small, would pass."""
+    output and its test functions."""
     size = problem.n_unknowns
     if not accepted:
-        u, t = problem.accept(state.u, state.t)
-        if u.shape != state.u.shape or not np.array_equal(u, state.u):
-            with suppress(ConvergenceError):  # (the carried-over tangent where that fails)
-                t = _tangent(problem, u, t, problem.weights())[0]
-        state.u, state.t = u, t
+        state.u, state.t = problem.accept(state.u, state.t)
     point = problem.point(state.u)
     point.arclength = state.s
     if problem.uses_determinant:

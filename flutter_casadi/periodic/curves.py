@@ -30,7 +30,7 @@ from functools import cached_property
 import numpy as np
 
 from ..core.branch import Branch, Point, SpecialPoint, Stop, StopReason
-from ..core.continuation import Settings, arclength_system, locate_on_branch
+from ..core.continuation import Settings, arclength_system, locate_on_branch, tangent_at
 from ..core.curves import CurvePlane, continue_curve
 from ..core.newton import newton
 from ..core.problem import ContinuationProblem, Event
@@ -233,8 +233,11 @@ class CycleBifurcationCurve(ContinuationProblem):
     def _adapt(self, u: np.ndarray, tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``u`` and ``tangent`` on the mesh equidistributing the orbit's estimated error (with
         ``mesh_tol``, on the NTST that meets it: :func:`~.collocation.mesh.intervals_for`), ``u``
-        corrected there on the plane normal to the tangent; the old mesh kept if that correction fails
-        or moves the parameters or the period too far (:func:`~.collocation.mesh.shifted`)."""
+        corrected there on the plane normal to the tangent and the tangent taken anew there (oriented
+        along the interpolated one, which is no tangent of the new mesh: beside a cusp it was off by
+        more than any turn the next step may make, and the curve ended on the corrector); the old mesh
+        kept if that correction fails or moves the parameters or the period too far
+        (:func:`~.collocation.mesh.shifted`)."""
         kept = (self.mesh, self.reference, self.aux_reference)
         old = self.mesh
         before = u[slice(self.layout.period, self.defining.aux.start)]  # T, q1, q2 on the old layout
@@ -246,7 +249,7 @@ class CycleBifurcationCurve(ContinuationProblem):
             scalars = slice(self.layout.period, self.defining.aux.start)  # on the new mesh's layout
             if shifted(before, corrected[scalars]):
                 raise ConvergenceError("the correction on the adapted mesh left the curve")
-            return corrected, t
+            return corrected, tangent_at(self, corrected, t)
         except ConvergenceError:
             self._use(kept[0])
             self.reference, self.aux_reference = kept[1:]

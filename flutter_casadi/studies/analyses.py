@@ -264,7 +264,7 @@ def run_analysis(
     if analysis.kind == "sweep":
         return linear.sweep(model, o["param"], np.linspace(*o["range"], o["n"]), p, o["state"])
     if analysis.kind == "map":
-        model = load_model(o["model"]) if o["model"] else model
+        model = _own_model(analysis, model)
         xs, ys = np.linspace(*o["x_range"], o["n"][0]), np.linspace(*o["y_range"], o["n"][1])
         return linear.stability_map(model, o["x"], xs, o["y"], ys, p, o["state"])
     if analysis.kind == "simulate":
@@ -281,7 +281,7 @@ def run_analysis(
         source = problem.analysis(o["source"])
         free, ranges = (source.options["param"], o["second"]), (o["range"], o["second_range"])
         return run_curves(
-            model,
+            _own_model(source, model),
             results[o["source"]],
             o["points"],
             CurvePlane(free, ranges, o["scales"], o["marks"]),
@@ -293,7 +293,7 @@ def run_analysis(
             source.options["mesh_tol"] or None,  # the source's meshes' tolerance
         )
     return run_continuation(
-        model,
+        _own_model(analysis, model),
         o["param"],
         lo,
         hi,
@@ -316,6 +316,12 @@ def run_analysis(
         scale=o["scale"],
         state_bound=o["state_bound"],
     )
+
+
+def _own_model(analysis: Analysis, model: Model) -> Model:
+    """The model an analysis names (``model = NAME``: a map's or a continuation's own), else ``model``."""
+    name = analysis.options.get("model")
+    return load_model(name) if name else model
 
 
 def run_segmented(problem: ProblemFile, analysis: Analysis, first_id: int = 0) -> list[Branch]:

@@ -305,6 +305,7 @@ KINDS: dict[str, dict[str, Key]] = {
     },
     "continuation": {
         "param": Key(_string, "the continued parameter", required=True),
+        "model": Key(_string, "the analysis's own model (default: the problem's); its curves use it too"),
         "range": Key(_range, "[LO, HI]; followed both ways from the start value", required=True),
         "start": Key(_starts, "start guess(es) of the state, refined by Newton (default: origin)"),
         "marks": Key(_numbers, "values of param labelled UZ on every branch", default=[]),

@@ -56,34 +56,6 @@ def test_a_closed_curve_traced_both_ways_is_run_once():
     assert len(both.special_of("LP")) == 2
 
 
-class MovingCircle(EquilibriumProblem):
-    """The circle problem whose accept moves each point a little along the circle (as a remesh moves
-    an orbit) and hands back a tangent turned by 80 degrees (as an interpolated one can be)."""
-
-    def accept(self, u, tangent):
-        mu, x = u[self.parameter_index], u[0]
-        angle = np.arctan2(x, mu) + 1e-3
-        moved = np.array([np.sin(angle), 0.0, np.cos(angle)])
-        turn = np.deg2rad(80)
-        t = tangent.copy()
-        t[0], t[2] = (
-            np.cos(turn) * tangent[0] - np.sin(turn) * tangent[2],
-            np.sin(turn) * tangent[0] + np.cos(turn) * tangent[2],
-        )
-        return moved, t
-
-
-def test_a_point_moved_by_its_problem_gets_its_tangent_anew():
-    """Compared with a carried-over tangent 80 degrees off, every step would turn by more than
-    max_turn, however small: the branch would end on the corrector at once."""
-    problem = MovingCircle(circle_problem().model, "mu", {})
-    branch = continue_branch(
-        problem, np.array([1.0, 0.0, 0.0]), settings=Settings(ds=0.05, ds_max=0.1, max_steps=200)
-    )
-    assert branch.stop_reason.startswith("closed loop")
-    assert np.allclose(branch.column("mu") ** 2 + branch.column("x") ** 2, 1, atol=1e-10)
-
-
 def test_user_points_are_exact():
     problem = circle_problem()
     marks = [Mark(problem.parameter_index, 0.5), Mark(problem.parameter_index, -0.25)]

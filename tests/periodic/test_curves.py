@@ -95,6 +95,28 @@ def test_lpc_curve_meshes_meet_the_tolerance_given(lpc_branch):
     assert sizes[1e-9] > sizes[1e-4]
 
 
+def test_an_adapted_mesh_brings_the_tangent_of_its_own_jacobian(lpc_branch):
+    """The tangent handed back with the point moved onto an adapted mesh spans the kernel of the
+    Jacobian there (the interpolated one does not), oriented along the one it replaces."""
+    from flutter_casadi.core.continuation import tangent_at
+
+    model, branch, lpc = lpc_branch
+    start = branch.points[lpc.index]
+    mesh = Mesh(start.info["mesh"], start.info["ncol"])
+    problem = CycleBifurcationCurve(
+        model, "LPC", ["mu", "beta"], lpc.params, ("linear", "linear"), mesh, lpc.u, 1, mesh_tol=1e-9
+    )
+    t0 = tangent_at(problem, problem.u0, np.eye(problem.n_unknowns)[problem.parameter_index + 1])
+    old = problem.mesh
+    u, t = problem.accept(problem.u0, t0)
+    interpolated = problem._onto_mesh(t0, old)  # onto the new mesh
+    assert problem.mesh.ntst != old.ntst  # moved onto another mesh, of another size
+    J = problem.G_u(u)
+    assert np.linalg.norm(J @ t) < 1e-9 * np.linalg.norm(t)
+    assert np.linalg.norm(J @ interpolated) > 1e3 * np.linalg.norm(J @ t)
+    assert np.sum(problem.weights() * t * interpolated) > 0
+
+
 def test_block_jacobian_equals_casadi_jacobian(lpc_branch):
     model, branch, lpc = lpc_branch
     start = branch.points[lpc.index]

@@ -287,6 +287,13 @@ def test_curve_analysis_continues_folds_of_cycles(cli, tmp_path):
     assert arrays["beta"].min() == pytest.approx(0.3) and arrays["beta"].max() == pytest.approx(0.8)
 
 
+FREEPLAY_HEAD = """
+        model = "basic-freeplay"
+        [params]
+        K_psi = 0.2
+        delta_deg = 0.1"""  # a problem file's head (dedented with its analyses by write)
+
+
 def test_a_map_of_another_model_shaded_under_a_bifurcation_panel(tmp_path):
     """A map with its own ``model`` (the linear basic model under basic-freeplay, as figure 14 draws
     figure 7a) is that model's map: the file's freeplay parameters are dropped, K_psi kept."""
@@ -295,11 +302,8 @@ def test_a_map_of_another_model_shaded_under_a_bifurcation_panel(tmp_path):
 
     path = write(
         tmp_path,
-        """
-        model = "basic-freeplay"
-        [params]
-        K_psi = 0.2
-        delta_deg = 0.1
+        FREEPLAY_HEAD
+        + """
         [[analysis]]
         id = "eq"
         kind = "continuation"
@@ -338,6 +342,51 @@ def test_a_map_of_another_model_shaded_under_a_bifurcation_panel(tmp_path):
     np.testing.assert_array_equal(result.results["linear"].codes, expected.codes)
     assert 0 < np.count_nonzero(expected.codes) < expected.codes.size  # both regions on the grid
     assert result.figure.is_file()
+
+
+def test_a_continuation_of_another_model_and_its_curve_meet_the_linear_bogdanov_takens_point(tmp_path):
+    """A continuation with its own ``model`` (the linear basic model under basic-freeplay, as figure 14
+    draws its divergence boundary) continues that model, and its curves do too: the pitchfork curve
+    of the origin meets the Hopf curve at the double zero eigenvalue of the 2-DoF system. There
+    ``det K = 0`` and the characteristic polynomial's linear coefficient
+    ``c (K11 + K22) - 2 I_x Omega q A2'`` vanishes (``c`` the equal damping terms, ``q = (N/2) K_a R``),
+    so ``K_ii = q a A1' + (S -+ sqrt(S^2 + 4 (q A2')^2)) / 2`` with ``S = 2 I_x Omega q A2' / c``:
+    closed form from the coefficients of basic-model.md."""
+    from flutter_casadi.studies.run import run_problem
+
+    path = write(
+        tmp_path,
+        FREEPLAY_HEAD
+        + """
+        [[analysis]]
+        id = "origin-linear"
+        kind = "continuation"
+        model = "basic"
+        param = "K_theta"
+        range = [0.0, 0.2]
+        params = { K_theta = 0.1, K_psi = 0.3 }
+        switch = false
+        [[analysis]]
+        id = "divergence"
+        kind = "curve"
+        source = "origin-linear"
+        points = ["BP"]
+        second = "K_psi"
+        range = [0.0, 1.0]
+        second_range = [0.0, 1.0]
+        """,
+    )
+    result = run_problem(path, tmp_path / "out")
+    (bp,) = result.results["origin-linear"][0].special_of("BP")
+    assert bp.params["K_theta"] == pytest.approx(0.0359815444, abs=1e-9)  # basic-model.md
+    (curve,) = result.results["divergence"]
+    (bt,) = curve.special_of("BT")
+    q, a, a1p, a2p, a3 = 0.99920335, 0.25, 0.18641598, 0.05183581, 0.02475763
+    damping = 0.001 + q * (a3 + a**2 * a1p) / 40.0
+    s = 2 * 0.000103 * 40.0 * q * a2p / damping
+    root = np.sqrt(s**2 + 4 * (q * a2p) ** 2)
+    assert bt.params["K_theta"] == pytest.approx(q * a * a1p + (s - root) / 2, abs=1e-7)
+    assert bt.params["K_psi"] == pytest.approx(q * a * a1p + (s + root) / 2, abs=1e-7)
 
 
 @pytest.mark.parametrize(("within", "n_curves"), [([-0.1, 0.1], 1), ([0.5, 1.0], 0)])
