@@ -366,7 +366,8 @@ def run_unsafe(
     base = {**source.params, **own}
     second = o["second"]
     done = (results or {}).get(source.id) if not own else None
-    at = base.get(second, problem.model.params[second])
+    model = _own_model(source, problem.model)
+    at = base.get(second, model.params[second])
     kept = {at: done} if done is not None else {}
 
     def diagram(value: float) -> list[Branch]:
@@ -379,7 +380,7 @@ def run_unsafe(
 
     region = unsafe_region(diagram, o["values"], source.options["param"], second, o["amplitude"], progress)
     if o["trace"] and not region.interrupted:
-        region.curves = traced_curves(problem.model, source, diagram(at), region, progress, first_id)
+        region.curves = traced_curves(model, source, diagram(at), region, progress, first_id)
     region.draw_outline({name: (results or {}).get(name, []) for name in o["curves"]})
     return region
 
