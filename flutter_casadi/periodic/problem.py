@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.branch import Point, SpecialPoint, Stop, StopReason
-from ..core.continuation import arclength_system, locate_on_branch
+from ..core.continuation import arclength_system, locate_on_branch, tangent_at
 from ..core.newton import newton
 from ..core.problem import ContinuationProblem, Event
 from ..core.scales import check_scale, natural_expression, to_internal, to_natural
@@ -328,13 +328,9 @@ class PeriodicProblem(ContinuationProblem):
             if shifted(u[scalars], corrected[scalars]):
                 return u, t
             u = corrected
-            exact = solve_sparse(
-                self.bordered_jacobian(u, w * t), unit(self.layout.size, -1), **self.lu_options
-            )
+            return u, tangent_at(self, u, t)
         except (ConvergenceError, RuntimeError, ValueError):
             return u, t
-        exact /= np.sqrt(np.sum(w * exact * exact))
-        return u, exact if np.sum(w * exact * t) >= 0 else -exact
 
     def interval_errors(self, u: np.ndarray) -> np.ndarray:
         """The estimated error each interval adds to orbit ``u``, relative to the state ranges
