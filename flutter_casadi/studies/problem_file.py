@@ -152,7 +152,10 @@ def _problem(path: Path, data: dict[str, Any]) -> ProblemFile:
     model_name = _model_name(path, top["model"])
     model = load_model(model_name)
     params = resolve_params(model, top["params"], "params.")
-    analyses = [_analysis(model, params, table, f"analysis[{i}]") for i, table in enumerate(top["analysis"])]
+    analyses: list[Analysis] = []
+    for i, table in enumerate(top["analysis"]):
+        source = table.get("source") if table.get("kind") in ("curve", "unsafe") else None
+        analyses.append(_analysis(_source_model(model, analyses, source), params, table, f"analysis[{i}]"))
     if not analyses:
         raise InputError("no [[analysis]] tables")
     ids = [a.id for a in analyses]
@@ -176,13 +179,20 @@ def _problem(path: Path, data: dict[str, Any]) -> ProblemFile:
                     "analysis with a section and lyapunov = true"
                 )
         if a.kind == "unsafe":
-            _unsafe(a, analyses[: analyses.index(a)], model)
+            _unsafe(a, analyses[: analyses.index(a)], _source_model(model, analyses, a.options["source"]))
     panels = [_panel(model, analyses, table, f"panel[{i}]") for i, table in enumerate(top["panel"])]
     if not panels:
         panels = [_panel(model, analyses, {"analysis": a.id}, f"analysis {a.id!r}") for a in analyses]
     figure = check_table(top["figure"], FIGURE, "figure")
     title = top["title"] or path.stem
     return ProblemFile(path, title, model, params, analyses, panels, figure, model_name)
+
+
+def _source_model(model: Model, earlier: list[Analysis], source: Any) -> Model:
+    """The model of the earlier analysis ``source`` (its ``model = NAME``), else the file's ``model``:
+    what a curve or an unsafe analysis works on. Unknown sources are refused later."""
+    named = next((b.options.get("model") for b in earlier if b.id == source), None)
+    return load_model(named) if named else model
 
 
 def _unsafe(a: Analysis, earlier: list[Analysis], model: Model) -> None:
@@ -239,7 +249,7 @@ def _analysis(model: Model, params: dict[str, float], table: dict[str, Any], whe
             model = load_model(options["model"])
         except InputError as exc:
             raise InputError(f"{where}.model: {exc}") from None
-        params = {k: v for k, v in params.items() if k in model.params}
+    params = {k: v for k, v in params.items() if k in model.params}
     _check_model_kind(model, kind, f"{where}.kind")
     own = resolve_params(model, options.pop("params"), f"{where}.params.")
     if kind in ("continuation", "curve", "segmented"):

@@ -389,6 +389,42 @@ def test_a_continuation_of_another_model_and_its_curve_meet_the_linear_bogdanov_
     assert bt.params["K_psi"] == pytest.approx(q * a * a1p + (s + root) / 2, abs=1e-7)
 
 
+@pytest.mark.parametrize(("second", "refused"), [("K_q2", False), ("K_psi", True)])
+def test_a_curve_takes_its_parameters_from_its_sources_model(tmp_path, second, refused):
+    """A curve continues its source's model, so its second parameter is checked against that model:
+    under basic-freeplay, a curve of a gimballed continuation may run in the gimballed model's K_q2,
+    not in the basic model's K_psi (which the gimballed model lacks)."""
+    from flutter_casadi.errors import InputError
+    from flutter_casadi.studies.problem_file import load_problem_file
+
+    path = write(
+        tmp_path,
+        FREEPLAY_HEAD
+        + f"""
+        [[analysis]]
+        id = "wing"
+        kind = "continuation"
+        model = "gimballed"
+        param = "K_p"
+        range = [0.2, 2.0]
+        [[analysis]]
+        id = "hopf"
+        kind = "curve"
+        source = "wing"
+        points = ["HB"]
+        second = "{second}"
+        second_range = [0.1, 1.5]
+        """,
+    )
+    if refused:
+        with pytest.raises(InputError, match="K_psi"):
+            load_problem_file(path)
+        return
+    curve = load_problem_file(path).analysis("hopf")
+    assert curve.options["second"] == "K_q2"
+    assert not {"K_psi", "delta", "eps_ratio"} & set(curve.params)  # the file's, which the source lacks
+
+
 @pytest.mark.parametrize(("within", "n_curves"), [([-0.1, 0.1], 1), ([0.5, 1.0], 0)])
 def test_curve_within_picks_points_by_their_first_parameter(tmp_path, within, n_curves):
     """The Hopf normal form's HB at mu = 0 is continued in (mu, w) only when ``within`` holds it."""
