@@ -18,10 +18,11 @@ Each step (Keller's method, as AUTO-07p takes it):
 The engine knows nothing of what ``u`` means: problems supply residual, output and tests
 (:class:`~flutter_casadi.core.problem.ContinuationProblem`); its hook ``end_of_branch(u)`` ends the
 branch at a corrected point it gives a :class:`~flutter_casadi.core.branch.Stop` for (that point is
-not accepted: an orbit family's period blow-up, say). Every end has a named
-:class:`~flutter_casadi.core.branch.StopReason`. SIGINT or SIGTERM ends the branch cleanly with every
-point kept (``interrupted``, :mod:`flutter_casadi.core.interrupt`). :func:`continue_branch` with
-``both_ways`` traces a branch both ways from a point and joins the halves.
+not accepted: an orbit family's period blow-up, say); its hook ``bound_excess(u)`` ends it on a
+bound of a function of the solution (an orbit's amplitude), located as the bounds of unknowns are.
+Every end has a named :class:`~flutter_casadi.core.branch.StopReason`. SIGINT or SIGTERM ends the
+branch cleanly with every point kept (``interrupted``, :mod:`flutter_casadi.core.interrupt`).
+:func:`continue_branch` with ``both_ways`` traces a branch both ways from a point and joins the halves.
 """
 
 from __future__ import annotations
@@ -204,6 +205,10 @@ def continue_branch(
             stop = problem.end_of_branch(state.u)
             if stop is not None:
                 branch.end(stop.reason, f"stopped at {_where(problem, state.u)}: {stop.message}")
+                break
+            crossing = problem.bound_excess(state.u)
+            if crossing is not None:
+                _end_on_bound(problem, previous, state, crossing, settings, branch, marks)
                 break
             if problem.size(state.u) > limit:
                 branch.end(
@@ -597,15 +602,7 @@ def _crossed_bound(
         except ConvergenceError:
             u = before.u + theta * (after.u - before.u)
         end = _State(u=u, t=after.t, s=before.s + theta * (after.s - before.s))
-        if not _accepted(problem, branch, end, settings):
-            return True
-        _detect(problem, branch, before, end, settings, marks, first_step=False)
-        branch.special.append(
-            _special(
-                problem, Event("EP", problem.on_current(branch.points[-1]), True), branch.n_points - 1, branch
-            )
-        )
-        branch.end(reason, f"reached the bound {bound}")
+        _end_at(problem, before, end, settings, branch, marks, reason, f"reached the bound {bound}")
         return True
     return None
 
@@ -686,6 +683,52 @@ def locate_on_branch(
         if f == 0 or abs(t1 - t0) < tol:
             return u, True
     return u1, abs(t1 - t0) < bracket_tol
+
+
+def _end_on_bound(
+    problem: ContinuationProblem,
+    before: _State,
+    after: _State,
+    crossing: tuple[Callable[[np.ndarray], float], str],
+    settings: Settings,
+    branch: Branch,
+    marks: Sequence[tuple] = (),
+) -> None:
+    """End the branch on the bound ``after`` left (``crossing``: the problem's test, zero on the
+    bound, and the bound's name), located between ``before`` and ``after`` (:func:`locate_on_branch`),
+    with the events before it; where ``before`` is past the bound too, at ``before``."""
+    test, name = crossing
+    where = _where(problem, after.u)
+    found = locate_on_branch(problem, test, before.u, after.u)
+    if found is None:
+        branch.end(StopReason.STATE_BOUND, f"stopped at {where}: past the bound {name}")
+        return
+    u = found[0]
+    chord = after.u - before.u
+    share = float(np.clip((u - before.u) @ chord / (chord @ chord), 0.0, 1.0)) if chord.any() else 0.0
+    end = _State(u=u, t=after.t, s=before.s + share * (after.s - before.s))
+    reached = f"reached the bound {name}"
+    _end_at(problem, before, end, settings, branch, marks, StopReason.STATE_BOUND, reached)
+
+
+def _end_at(
+    problem: ContinuationProblem,
+    before: _State,
+    end: _State,
+    settings: Settings,
+    branch: Branch,
+    marks: Sequence[tuple],
+    reason: StopReason,
+    message: str,
+) -> None:
+    """Accept ``end`` (a point on a bound, between ``before`` and the step that left it), add the events
+    between the two and the end point EP, and end the branch there for ``reason``."""
+    if not _accepted(problem, branch, end, settings):
+        return
+    _detect(problem, branch, before, end, settings, marks, first_step=False)
+    last = problem.on_current(branch.points[-1])
+    branch.special.append(_special(problem, Event("EP", last, True), branch.n_points - 1, branch))
+    branch.end(reason, message)
 
 
 def _special(problem: ContinuationProblem, event: Event, index: int, branch: Branch) -> SpecialPoint:

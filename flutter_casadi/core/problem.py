@@ -10,7 +10,7 @@ and knows nothing of what ``u`` means.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
@@ -225,6 +225,13 @@ class ContinuationProblem:
 
     def end_of_branch(self, u: np.ndarray) -> Stop | None:
         """Why the corrected point ``u`` ends the branch (it is not accepted), or None to go on."""
+        return None
+
+    def bound_excess(self, u: np.ndarray) -> tuple[Callable[[np.ndarray], float], str] | None:
+        """Where the corrected point ``u`` is past a bound on a function of the solution (an orbit's
+        largest ``|y_s|``): that function less the bound (zero on the bound, positive past it) and
+        the bound's name; None within every bound. The engine ends the branch on the bound, located
+        between the last point and ``u``."""
         return None
 
     def inadmissible(self, u: np.ndarray) -> str | None:

@@ -28,7 +28,7 @@ simulated start and the period-doubled start in :mod:`flutter_casadi.periodic.sw
 from __future__ import annotations
 
 from collections import OrderedDict
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager, suppress
 from functools import cached_property
 
@@ -379,9 +379,10 @@ class PeriodicProblem(ContinuationProblem):
         A period above ``max_period`` (the orbit is kept in ``blown_up``: the family's end at a
         homoclinic orbit, labelled HOM by :func:`~flutter_casadi.periodic.families.continue_orbits`)
         or below ``min_period`` (kept in ``shortened``),
-        a vertical family past its branch point of cycles (:meth:`is_vertical`), a state leaving its
-        bound in ``state_bounds``, or, with ``end_on_collapse``, an orbit that shrank back onto an
-        equilibrium (:meth:`has_collapsed`).
+        a vertical family past its branch point of cycles (:meth:`is_vertical`), or, with
+        ``end_on_collapse``, an orbit that shrank back onto an equilibrium (:meth:`has_collapsed`).
+        (A state leaving its bound in ``state_bounds`` ends the branch on the bound:
+        :meth:`bound_excess`.)
         """
         T = u[self.layout.period]
         if self.homoclinic_after is not None and self.homoclinic_after < T:
@@ -406,9 +407,21 @@ class PeriodicProblem(ContinuationProblem):
             )
         if self.end_on_collapse and self.has_collapsed(u):
             return Stop(StopReason.COLLAPSED, "the orbits shrank onto the equilibrium")
+        return None
+
+    def bound_excess(self, u: np.ndarray) -> tuple[Callable[[np.ndarray], float], str] | None:
+        """The first bound of ``state_bounds`` that orbit ``u`` leaves: ``max_t |y_s(t)| - bound`` (of
+        the collocation polynomials, :meth:`~.collocation.mesh.Mesh.extrema`) and ``|NAME| <= bound``;
+        None within them all."""
         for name, bound in self.state_bounds.items():
-            if np.max(np.abs(self.layout.profile_of(u)[:, self.state_names.index(name)])) > bound:
-                return Stop(StopReason.STATE_BOUND, f"the orbit left the bound |{name}| <= {bound:g}")
+            index = self.state_names.index(name)
+
+            def excess(v: np.ndarray, index: int = index, bound: float = bound) -> float:
+                hi, lo = self.mesh.extrema(self.layout.profile_of(v))
+                return max(float(hi[index]), -float(lo[index])) - bound
+
+            if excess(u) > 0:
+                return excess, f"|{name}| <= {bound:g}"
         return None
 
     def inadmissible(self, u: np.ndarray) -> str | None:

@@ -14,6 +14,7 @@ from scipy.interpolate import CubicSpline
 from support import MODELS, REFERENCE_LCO
 
 from flutter_casadi import Model
+from flutter_casadi.core.branch import StopReason
 from flutter_casadi.core.continuation import Mark, Settings, continue_branch
 from flutter_casadi.model.library import load_model
 from flutter_casadi.periodic import PeriodicProblem, product_eigenvalues
@@ -399,3 +400,21 @@ def test_a_correction_onto_a_new_mesh_that_moves_the_period_far_is_not_taken():
         new, _ = problem.remesh(bad, tangent)
         expected = T if corrected else off * T
         assert rel(new[problem.layout.period], expected) < 1e-9, off
+
+
+def test_a_family_leaving_a_state_bound_ends_on_it():
+    """A family whose orbits leave ``|x| <= B`` ends on the bound, located (not at the last point
+    inside it or the first past it): Stuart-Landau's cycles have radius ``sqrt(b)``, so the family
+    from the Hopf point at b = 0 ends at ``b = B^2`` with ``max x = B``."""
+    w, bound = 3.0, 0.5
+    problem = PeriodicProblem.from_hopf(
+        stuart_landau(0.0, w), {"b": 0.0}, "b", [0, 0], [1, -1j], w, 0.05, ntst=20
+    )
+    problem.state_bounds = {"x": bound}
+    branch = continue_branch(problem, problem.start, problem.start_direction, Settings(ds=0.05))
+    (stop,) = branch.stops
+    assert stop.reason is StopReason.STATE_BOUND and "reached the bound |x| <= 0.5" in stop.message
+    end = branch.points[-1]
+    assert end.values["b"] == pytest.approx(bound**2, abs=1e-8)
+    assert end.values["max_x"] == pytest.approx(bound, abs=1e-10)
+    assert branch.special[-1].type == "EP" and branch.special[-1].params["b"] == end.values["b"]
