@@ -335,7 +335,7 @@ KINDS: dict[str, dict[str, Key]] = {
         ),
         "orbit_bounds": Key(
             _state_bounds,
-            "periodic: a family ends where an orbit's max |NAME| passes B, {NAME = B}",
+            "periodic: a family ends on the orbit whose max |NAME| is B (located), {NAME = B}",
             default={},
         ),
         "mirror": Key(
