@@ -106,7 +106,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--orbit-bound",
         action="append",
         metavar="NAME=B",
-        help="periodic: a family ends where max |NAME| over an orbit passes B (repeatable)",
+        help="periodic: a family ends on the orbit whose max |NAME| is B, located (repeatable)",
     )
     p.add_argument(
         "--switch-cycles",
