@@ -698,10 +698,9 @@ def _end_on_bound(
     bound, and the bound's name), located between ``before`` and ``after`` (:func:`locate_on_branch`),
     with the events before it; where ``before`` is past the bound too, at ``before``."""
     test, name = crossing
-    where = _where(problem, after.u)
     found = locate_on_branch(problem, test, before.u, after.u)
     if found is None:
-        branch.end(StopReason.STATE_BOUND, f"stopped at {where}: past the bound {name}")
+        branch.end(StopReason.STATE_BOUND, f"stopped at {_where(problem, after.u)}: past the bound {name}")
         return
     u = found[0]
     chord = after.u - before.u
